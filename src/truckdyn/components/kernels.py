@@ -75,9 +75,12 @@ def element_eval(kind: int, p: np.ndarray, x: float, v: float, s: np.ndarray,
     return element_eval_at(kind, p.reshape((1, p.shape[0])), 0, x, v, s, 0, ds)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def element_eval_table(kind: int, p: np.ndarray, e: int, x: float, v: float, s: np.ndarray,
                        o: int, ds: np.ndarray) -> float:
     """:func:`element_eval_at` as a called (not inlined) function, for loops outside the engine
-    that call it from several places (the rig driver): compiled once, no views per call."""
+    that call it from several places (the rig driver): compiled once, no views per call, and
+    without numba's reference-counting runtime (it allocates nothing; with the runtime the arrays
+    passed to the inlined kernels cost an atomic incref/decref pair per call, see
+    :data:`truckdyn.solve.engine.RHS_OPTIONS`)."""
     return element_eval_at(kind, p, e, x, v, s, o, ds)
