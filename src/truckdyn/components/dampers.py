@@ -517,12 +517,20 @@ def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
     """Damper-element speed ``v_d`` with ``Fc(v_d) = f``: the inverse of the damper law.
 
     Above the knee force ``Ce vlim`` the inverse is closed-form; between the two one-sided limits
-    of ``Fc`` at ``vlim`` it is ``vlim``; below, Newton's method on ``Fc(v) = f`` from a
+    of ``Fc`` at ``vlim`` it is ``vlim``; below, an iteration on ``Fc(v) = f`` from a
     closed-form guess (the quadratic small-``|v|/alpha`` expansion, or the hyperbolic
     large-``|v|/alpha`` asymptote when the first lies beyond ``|v| = alpha``), safeguarded by the
-    bracket ``f/Cmax <= v <= f/Cmin`` (bisection if a step leaves it). ``Fc`` and its slope share
-    one square root per step; Newton stops when a step is below ``1e-7 (|v| + alpha)``, after
-    which (quadratic convergence) the error is below about ``1e-13`` relative. No allocation.
+    bracket ``f/Cmax <= v <= f/Cmin`` (bisection if a step leaves it).
+
+    The iteration is Halley's (third order): with ``g(v) = Fc(v) - f``, the step is
+    ``-2 g g' / (2 g'^2 - g g'')``, which costs what a Newton step costs here (one square root
+    and two divisions; ``g'`` and ``g''`` reuse them) and needs one iteration less: from the
+    closed-form guess it mostly ends after one or two. With ``q = v / alpha`` and
+    ``r = (1 + q^2)^-1/2``: ``g' = c2 + c1 t (1 + r^2)``, ``t = q r``, and
+    ``g'' = c1 r^3 (1 + r^2 (1 - 2 q^2)) / alpha``. If the Halley denominator is not positive
+    the Newton step is taken. The iteration stops when a step is below
+    ``3e-6 (|v| + alpha)``, after which (cubic convergence) the error is below about ``1e-15``
+    relative. No allocation.
     """
     if f >= p[e, _B_FHI]:
         return p[e, _B_VLIM] + (f - p[e, _B_FHI]) * p[e, _B_ICB]
@@ -552,7 +560,7 @@ def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
     v = q * alpha
     if not (lo <= v <= hi):
         v = 0.5 * (lo + hi)
-    tol = 1e-7 * (abs(v) + alpha)
+    tol = 3e-6 * (abs(v) + alpha)
     for _ in range(60):
         q = v * ia
         r = 1.0 / math.sqrt(1.0 + q * q)
@@ -564,8 +572,14 @@ def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
             hi = min(hi, v)
         else:
             lo = max(lo, v)
-        slope = c2 + c1 * t * (2.0 + q * q) * r * r
-        vn = v - res / slope
+        r2 = r * r
+        g1 = c2 + c1 * t * (1.0 + r2)
+        g2 = c1 * r2 * r * (1.0 + r2 * (1.0 - 2.0 * q * q)) * ia
+        den = 2.0 * g1 * g1 - res * g2
+        if den > 0.0:
+            vn = v - 2.0 * res * g1 / den
+        else:
+            vn = v - res / g1
         if not (lo <= vn <= hi):
             vn = 0.5 * (lo + hi)
         if abs(vn - v) <= tol:
