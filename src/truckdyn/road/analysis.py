@@ -21,8 +21,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-from scipy.signal import welch
 
 from truckdyn.errors import InputError
 from truckdyn.road.io import detrend_z
@@ -54,6 +52,8 @@ def road_psd(profile: RoadProfile, track: int = 0, segment_length: float | None 
     default it is about 10/n1 (n1 = 0.011 cycles/m unless given) but not less than 1/8 of the
     profile, and at most the whole profile.
     """
+    from scipy.signal import welch  # here, not at import: scipy.signal is ~40 MB resident
+
     t = profile._check_track(track)
     nper = _segment_samples(profile, segment_length, n1)
     n, g = welch(profile.z[t], fs=1.0 / profile.dx, window="hann", nperseg=nper,
@@ -116,6 +116,8 @@ def _fit(n: np.ndarray, g: np.ndarray, band: tuple[float, float], fit_waviness: 
         return float(np.mean(p / model(w)))
 
     if fit_waviness:
+        from scipy.optimize import minimize_scalar
+
         def nll(w: float) -> float:  # equal-weight gamma (Whittle) likelihood, up to constants
             return len(p) * math.log(g0(w)) + float(np.sum(np.log(model(w))))
 

@@ -53,7 +53,6 @@ from typing import Literal
 import numpy as np
 from numba import njit, prange
 from scipy import fft as sfft
-from scipy.signal import lfilter
 
 from truckdyn.errors import InputError
 from truckdyn.road.coherence import Coherency, resolve_coherency
@@ -226,6 +225,8 @@ def filtered_noise_psd(n: np.ndarray, gd_n0: float, n00: float, dx: float | None
 def _filtered_noise(n: int, dx: float, gd: float, w: float, n00: float, speed: float,
                     rng: np.random.Generator, n_tracks: int, rho_fn: Coherency | None,
                     rho_label: str) -> tuple[np.ndarray, dict]:
+    from scipy.signal import lfilter  # here, not at import: scipy.signal is ~40 MB resident
+
     if abs(w - 2.0) > 1e-12:
         raise InputError(f"method 'filtered_noise': the first-order filter has waviness 2 only "
                          f"(got {w:g}); use 'ifft' or 'harmonic'")
