@@ -118,6 +118,23 @@ def test_besinger_inverse_compiled_newton_matches_brent() -> None:
     assert besinger_vd(p, 0.5 * (flo + fhi)) == BES.vlim
 
 
+def test_besinger_inverse_over_random_parameters_up_to_the_monotonicity_limit() -> None:
+    # asymmetry ratios up to 20 (the law stays monotone below 23.5), both signs of Ce - Cc,
+    # transition speeds and knees over two decades: the safeguarded Halley iteration must agree
+    # with Brent's method everywhere, including at the far end of the compression side
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        cc = float(rng.uniform(1e3, 3e4))
+        ratio = float(np.exp(rng.uniform(np.log(1 / 20), np.log(20))))
+        d = BesingerDamper(Cc=cc, Ce=cc * ratio, Cb=float(rng.uniform(5e2, 2e4)),
+                           vlim=float(rng.uniform(0.02, 1.0)), alpha=float(rng.uniform(0.003, 0.3)),
+                           k1=1e6)
+        p = d.packed()
+        for v in np.concatenate([-np.geomspace(1e-6, 5, 40), np.geomspace(1e-6, 5, 40)]):
+            f = float(d.static_force(v))
+            assert besinger_vd(p, f) == pytest.approx(d.damper_speed(f), rel=1e-10, abs=1e-14)
+
+
 def test_monotonicity_bound_is_the_true_minimum_slope() -> None:
     # G_MAX is max |q (2 + q^2)/(1 + q^2)^1.5|, derived in the docs; check it on a dense grid
     q = np.linspace(-20, 20, 400001)
