@@ -247,3 +247,20 @@ def test_export_netcdf_csv_mat_round_trip(tmp_path: Path) -> None:
     (tmp_path / "other.nc").write_bytes(b"not netcdf")
     with pytest.raises(InputError, match=r"other\.nc"):
         load_run(tmp_path / "other.nc")
+
+
+def test_a_long_road_gives_the_same_run_as_the_stretch_it_needs(tmp_path: Path) -> None:
+    # simulate prepares only the stretch of road the run rolls over (plus the enveloping base):
+    # the same run on a 20x longer road must be bit-identical, with and without enveloping
+    text = (Path(__file__).parents[1] / "src/truckdyn/vehicle/builtin/quarter-truck.toml"
+            ).read_text().replace('c = "0 N*s/m" }', 'c = "0 N*s/m", envelope_length = "0.5 m" }')
+    p = tmp_path / "env.toml"
+    p.write_text(text)
+    long_road = generate_profile(road_class="D", length=2000.0, seed=4)
+    # 80 m of travel, 0.5 m enveloping base, dx = 5 cm: a road this short is used whole
+    short_road = long_road.crop(long_road.x0, long_road.x0 + 80.55)
+    for m in (load_vehicle("quarter-truck"), load_vehicle(p)):
+        a = simulate(m, long_road, 20.0, duration=4.0, dt=2e-3)
+        b = simulate(m, short_road, 20.0, duration=4.0, dt=2e-3)
+        for name in ("displacement", "tire_force", "road"):
+            np.testing.assert_array_equal(a[name].values, b[name].values)

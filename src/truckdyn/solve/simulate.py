@@ -138,8 +138,14 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
             f"road: {float(x[-1] - x0):.1f} m long, the run needs "
             f"{need_end - x0:.1f} m (travel {float(travel[-1]):.1f} m plus the wheelbase)")
     pos = s_start + travel
-    prof_rows = _road_rows(model, profile, FADE_IN)
     pdx = float(x[1] - x[0])
+    # only the stretch the run rolls over (plus the enveloping base) is prepared: a long road
+    # costs no time or memory beyond it
+    env = max((c.envelope_length for c in model.contacts), default=0.0)
+    x_to = need_end + env + 2.0 * pdx
+    crop = getattr(profile, "crop", None)  # a RoadProfile; other profile-like objects: whole
+    run_profile = crop(x0, x_to) if crop is not None and x_to < float(x[-1]) else profile
+    prof_rows = _road_rows(model, run_profile, FADE_IN)
 
     arr = model.kernel_arrays()
     n = model.n_dof
