@@ -250,7 +250,8 @@ def test_export_netcdf_csv_mat_round_trip(tmp_path: Path) -> None:
 
 
 def test_a_long_road_gives_the_same_run_as_the_stretch_it_needs(tmp_path: Path) -> None:
-    # simulate prepares only the stretch of road the run rolls over (plus the enveloping base):
+    # simulate prepares only the stretch of road the run rolls over (plus the enveloping base)
+    # when that is under half the road:
     # the same run on a 20x longer road must be bit-identical, with and without enveloping
     text = (Path(__file__).parents[1] / "src/truckdyn/vehicle/builtin/quarter-truck.toml"
             ).read_text().replace('c = "0 N*s/m" }', 'c = "0 N*s/m", envelope_length = "0.5 m" }')

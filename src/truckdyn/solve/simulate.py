@@ -139,12 +139,13 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
             f"{need_end - x0:.1f} m (travel {float(travel[-1]):.1f} m plus the wheelbase)")
     pos = s_start + travel
     pdx = float(x[1] - x[0])
-    # only the stretch the run rolls over (plus the enveloping base) is prepared: a long road
-    # costs no time or memory beyond it
+    # only the stretch the run rolls over (plus the enveloping base) is prepared when that is
+    # less than half the road: a long road costs no time or memory beyond it (the crop copies)
     env = max((c.envelope_length for c in model.contacts), default=0.0)
     x_to = need_end + env + 2.0 * pdx
     crop = getattr(profile, "crop", None)  # a RoadProfile; other profile-like objects: whole
-    run_profile = crop(x0, x_to) if crop is not None and x_to < float(x[-1]) else profile
+    short = x_to - x0 < 0.5 * (float(x[-1]) - x0)
+    run_profile = crop(x0, x_to) if crop is not None and short else profile
     prof_rows = _road_rows(model, run_profile, FADE_IN)
 
     arr = model.kernel_arrays()
