@@ -13,7 +13,6 @@ every axle; 11 DOF, 18 elements, 12 internal states) on an ISO class C road at 6
 from __future__ import annotations
 
 import json
-import resource
 import subprocess
 import sys
 import time
@@ -26,6 +25,28 @@ from truckdyn.solve.simulate import simulate
 from truckdyn.vehicle import load_vehicle
 
 NAME = "three-axle-balanced-spatial"
+
+#: run in a fresh process: prints MB resident after the imports, after a warm-up run, the
+#: traced peak of the 600 s run itself, and the process's peak RSS
+MEMORY_RUN = """
+import resource, tracemalloc
+def rss():
+    return int(open("/proc/self/statm").read().split()[1]) * resource.getpagesize() / 2**20
+from truckdyn.vehicle import load_vehicle
+from truckdyn.road.generate import generate_profile
+from truckdyn.solve.simulate import simulate
+imports = rss()
+m = load_vehicle("{name}")
+r0 = generate_profile(road_class="C", length=200, n_tracks=2, track_width=2.0, seed=1)
+simulate(m, r0, 16.7, duration=1.0, dt=4e-3)
+base = rss()
+r = generate_profile(road_class="C", length=10100, n_tracks=2, track_width=2.0, seed=1)
+tracemalloc.start()
+ds = simulate(m, r, 16.67, duration=600.0, dt=4e-3, output_dtype="{dtype}")
+traced = tracemalloc.get_traced_memory()[1] / 2**20
+tracemalloc.stop()
+print(imports, base, traced, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
 
 
 def metrics(ds) -> np.ndarray:
@@ -71,27 +92,18 @@ def main() -> None:
     warm = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                 check=True).stdout)
     print(f"fresh process, cached kernels: load + first run {warm:.2f} s")
-    # 600 s with full outputs: peak memory, total and above the imports + a warm-up run
+    # 600 s with full outputs: the run's own peak memory (tracemalloc: numpy's allocations are
+    # traced), the rise of the process's peak RSS over the imports and a warm-up run, and the
+    # process's peak RSS in all (the libraries alone are most of it)
     for dtype in ("float64", "float32"):
-        code = ("import resource; from truckdyn.vehicle import load_vehicle;"
-                "from truckdyn.road.generate import generate_profile;"
-                "from truckdyn.solve.simulate import simulate;"
-                "rss=lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024;"
-                "cur=lambda: int(open('/proc/self/statm').read().split()[1])"
-                "*resource.getpagesize()/2**20;"
-                f"m=load_vehicle('{NAME}'); r0=generate_profile(road_class='C', length=200,"
-                "n_tracks=2, track_width=2.0, seed=1); simulate(m, r0, 16.7, duration=1.0,"
-                "dt=4e-3); base=cur(); r=generate_profile(road_class='C', length=10100,"
-                "n_tracks=2, track_width=2.0, seed=1); ds=simulate(m, r, 16.67, duration=600.0,"
-                f"dt=4e-3, output_dtype='{dtype}'); print(base, rss())")
-        base, peak = (float(v) for v in subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True,
-            check=True).stdout.split())
-        print(f"600 s run, full outputs at 250 Hz ({dtype}): peak RSS {peak:.0f} MB, of which "
-              f"{peak - base:.0f} MB above the resident memory after the imports and a "
-              f"warm-up run ({base:.0f} MB)")
-    print(json.dumps({"peak_mb": peak, "ivp_ratio": t_ivp / t_eng}))
-    _ = resource
+        out = subprocess.run([sys.executable, "-c", MEMORY_RUN.format(name=NAME, dtype=dtype)],
+                             capture_output=True, text=True, check=True).stdout.split()
+        imports, base, traced, peak = (float(v) for v in out)
+        print(f"600 s run, full outputs at 250 Hz ({dtype}): run's own peak {traced:.0f} MB "
+              f"(tracemalloc); process peak RSS {peak:.0f} MB = {base:.0f} MB resident after "
+              f"the imports ({imports:.0f} MB) and a warm-up run + {peak - base:.0f} MB")
+    print(json.dumps({"run_peak_mb": traced, "process_peak_mb": peak,
+                      "ivp_ratio": t_ivp / t_eng}))
 
 
 if __name__ == "__main__":
