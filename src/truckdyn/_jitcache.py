@@ -2,9 +2,9 @@
 
 numba caches a compiled function keyed on its own source file only: when a kernel it calls
 changes in another file (a new element model in ``components/``), the cached engine would still
-hold the old code. Before the engine and the rig driver are first compiled, this module hashes
-the sources of every module their kernels depend on and removes their cache entries when the
-hash changed since the cache was written.
+hold the old code. Before the engine, the rig driver, the kernel dispatch and the identification
+kernels are first compiled, this module hashes the sources of every module their kernels depend
+on and removes their cache entries when the hash changed since the cache was written.
 """
 
 from __future__ import annotations

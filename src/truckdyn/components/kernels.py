@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from truckdyn import _jitcache
 from truckdyn.components import kinds as K
 from truckdyn.components.dampers import (
     besinger_kernel_at,
@@ -34,6 +35,8 @@ from truckdyn.components.springs import (
     stop_spring_kernel_at,
 )
 from truckdyn.components.tires import point_tire_kernel_at
+
+_jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
 
 
 @njit(cache=True, inline="always")

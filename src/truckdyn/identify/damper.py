@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 from scipy.optimize import least_squares, nnls
 
+from truckdyn import _jitcache
 from truckdyn.components.dampers import (
     MAX_DAMPING_RATIO,
     BesingerDamper,
@@ -52,6 +53,8 @@ from truckdyn.components.dampers import (
 from truckdyn.errors import InputError
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.damper_data import DamperTest, DamperTestData, check_test, read_damper_csv
+
+_jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
 
 MODELS = ("besinger", "bilinear", "linear")
 BESINGER_PARAMS = ("Cc", "Ce", "Cb", "vlim", "alpha", "k1", "k2")

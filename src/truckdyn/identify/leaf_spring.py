@@ -46,6 +46,7 @@ import numpy as np
 from numba import njit
 from scipy.optimize import least_squares
 
+from truckdyn import _jitcache
 from truckdyn.components.springs import (
     FancherLeafSpring,
     LinearSpring,
@@ -56,6 +57,8 @@ from truckdyn.components.springs import (
 from truckdyn.errors import InputError
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.leaf_spring import LeafSpringTest
+
+_jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
 
 FANCHER_PARAMS = ("k_upper", "f_upper", "k_lower", "f_lower", "beta")
 LEAF_SPRING_FIT_MODELS = ("fancher", "linear")
