@@ -265,3 +265,36 @@ def test_a_long_road_gives_the_same_run_as_the_stretch_it_needs(tmp_path: Path) 
         b = simulate(m, short_road, 20.0, duration=4.0, dt=2e-3)
         for name in ("displacement", "tire_force", "road"):
             np.testing.assert_array_equal(a[name].values, b[name].values)
+
+
+def test_time_step_check_covers_the_soft_compression_of_a_besinger_damper(tmp_path: Path) -> None:
+    # an asymmetric damper with little compression damping: at rest its slope is
+    # (Ce + Cc)/2 and the linearised modes allow ~4.6 ms, but at v_d = -sqrt(2) alpha the slope
+    # is c2 - 1.0887 c1 = 680 N s/m and the series spring relaxes in 680/k1 = 0.11 ms
+    import re
+
+    from truckdyn.solve.stability import RK4_LIMIT, check_time_step, modes, stable_step
+
+    text = (Path(__file__).parents[1] / "src/truckdyn/vehicle/builtin/two-axle-planar.toml"
+            ).read_text()
+    text = re.sub(r"Cc = [0-9.e+]+, Ce = [0-9.e+]+", "Cc = 1500.0, Ce = 20000.0", text)
+    p = tmp_path / "soft.toml"
+    p.write_text(text)
+    m = load_vehicle(p)
+    assert RK4_LIMIT / float(modes(m)[0]["abs"]) > 4e-3  # the modes alone would accept 2 ms
+    with pytest.raises(InputError, match=r"element rear\.damper0.*time constant down to 0\.000113"):
+        check_time_step(m, 2e-3)
+    dt_ok = stable_step(m, dt=4e-3, output_dt=4e-3)
+    assert dt_ok <= 2.78 * 680 / 6e6 and dt_ok >= 0.25e-3
+    check_time_step(m, dt_ok)
+    # the refusal is right: 2 ms gives RMS results several per cent off, the accepted step
+    # agrees with a step four times smaller within 0.5 %
+    road = generate_profile(road_class="D", length=400.0, seed=3)
+
+    def rms(dt: float) -> np.ndarray:
+        ds = simulate(m, road, 20.0, duration=15.0, dt=dt, output_dt=4e-3, check_dt=False)
+        return np.array([float(ds["accel_cg"].std()), *ds["tire_force"].std("time").values])
+
+    fine = rms(dt_ok / 4)
+    assert np.max(np.abs(rms(2e-3) / fine - 1)) > 0.03
+    assert np.max(np.abs(rms(dt_ok) / fine - 1)) < 0.005

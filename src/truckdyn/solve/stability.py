@@ -7,9 +7,17 @@ perturbations so that the kinks at zero velocity (bilinear dampers, the ``|v|`` 
 laws) are linearised on their loading branch. Its eigenvalues ``lambda`` give the modes.
 
 The classical RK4 method is stable for ``|lambda dt|`` up to about 2.8 on the imaginary axis and
-2.78 on the negative real axis; :func:`check_time_step` refuses a step with
+2.785 on the negative real axis; :func:`check_time_step` refuses a step with
 ``|lambda dt| > 2.5`` for any mode and names the mode by the coordinate (or element state)
 that dominates its eigenvector.
+
+The linearisation holds at the static state only. An element's internal state can relax much
+faster elsewhere on its characteristic: the series spring of a Besinger damper relaxes with
+``Fc'(v_d) / Fk'(y)``, and the slope ``Fc'`` of an asymmetric damper is far smaller in
+compression than at rest. So :func:`check_time_step` also takes each element's own bound on its
+fastest relaxation, ``time_constant(V_MAX)`` over deflection rates up to :data:`V_MAX`, and
+refuses ``dt > 2.78 tau`` (the real-axis limit: the bound is already the worst case, so no
+further margin is taken).
 """
 
 from __future__ import annotations
@@ -21,6 +29,13 @@ from truckdyn.vehicle.model import VehicleModel
 
 #: largest |lambda dt| accepted for RK4
 RK4_LIMIT = 2.5
+
+#: largest dt / tau accepted for an element's worst-case relaxation time tau (RK4 is stable on
+#: the negative real axis up to |lambda dt| = 2.785)
+RK4_REAL_LIMIT = 2.78
+
+#: deflection rate (m/s) up to which the elements' relaxation times are bounded
+V_MAX = 1.0
 
 
 def state_names(model: VehicleModel) -> list[str]:
@@ -93,8 +108,30 @@ def _modes(model: VehicleModel) -> list[dict[str, float | str]]:
     return out
 
 
+def element_time_constants(model: VehicleModel) -> list[tuple[float, str]]:
+    """``(tau, element name)`` of every element with internal states, fastest first.
+
+    ``tau`` (s) is the element's bound on the relaxation time of its states over deflection
+    rates up to :data:`V_MAX` (its ``time_constant`` method).
+    """
+    out = []
+    for e in model.elements:
+        comp = e.component
+        if getattr(comp, "n_states", 0) and hasattr(comp, "time_constant"):
+            out.append((float(comp.time_constant(V_MAX)), e.name))
+    return sorted(out)
+
+
 def check_time_step(model: VehicleModel, dt: float) -> None:
-    """Refuse ``dt`` when RK4 would be unstable for the model's fastest mode (InputError)."""
+    """Refuse ``dt`` when RK4 would be unstable for the model's fastest mode, or for the fastest
+    relaxation of an element's internal state anywhere on its characteristic (InputError)."""
+    for tau, name in element_time_constants(model):
+        if dt > RK4_REAL_LIMIT * tau:
+            raise InputError(
+                f"dt = {dt:g} s is too large for element {name}: its internal state relaxes "
+                f"with a time constant down to {tau:.3g} s (at deflection rates up to "
+                f"{V_MAX:g} m/s); use dt <= {RK4_REAL_LIMIT * tau:.3g} s")
+        break
     for m in modes(model):
         if m["abs"] * dt > RK4_LIMIT:
             lam = m["eigenvalue"]
@@ -111,13 +148,17 @@ def stable_step(model: VehicleModel, dt: float = 4e-3, output_dt: float = 4e-3) 
     """The largest step ``<= dt`` that divides ``output_dt`` and that RK4 integrates stably.
 
     The fastest mode ``lambda`` of the model (:func:`modes`) needs ``|lambda| dt <= 2.5`` (with
-    a 5 % margin here); a linearised friction spring on a light balance beam, for example, has a
-    real mode of a few thousand 1/s and needs a step under a millisecond. ``dt = 4 ms`` keeps the
+    a 5 % margin here), and so does every element's fastest relaxation ``dt <= 2.78 tau``; a
+    linearised friction spring on a light balance beam, for example, has a real mode of a few
+    thousand 1/s and needs a step under a millisecond. ``dt = 4 ms`` keeps the
     built-in nonlinear trucks within 0.05 % in RMS of a step eight times smaller.
     """
     import math
 
     lam = float(modes(model)[0]["abs"])
     limit = 0.95 * RK4_LIMIT / lam if lam > 0 else dt
+    taus = element_time_constants(model)
+    if taus:
+        limit = min(limit, 0.95 * RK4_REAL_LIMIT * taus[0][0])
     k = max(1, math.ceil(output_dt / min(dt, limit) - 1e-9))
     return output_dt / k
