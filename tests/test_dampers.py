@@ -38,6 +38,11 @@ ALL = [
                 forces=(-3000.0, -1200.0, -150.0, 600.0, 4000.0, 7000.0)),
     BES,
     BoucWenDamper(k=2e5, beta=400.0, gamma=100.0, c0=2e3, a=0.1, n=1.5),
+    # a full dyno sheet: 7 compression and 7 rebound speeds plus the origin (the most a row holds)
+    TableDamper(velocities=(-1.5, -1.0, -0.6, -0.3, -0.13, -0.05, -0.02, 0.02, 0.05, 0.13, 0.3,
+                            0.6, 1.0, 1.5),
+                forces=(-4100.0, -3200.0, -2300.0, -1500.0, -800.0, -300.0, -90.0, 200.0, 700.0,
+                        2100.0, 4200.0, 6100.0, 7800.0, 9500.0)),
 ]
 
 
@@ -96,8 +101,8 @@ def test_units_and_error_messages_name_the_field() -> None:
             damper_from_dict(cfg, where)
     with pytest.raises(InputError, match="velocities"):
         TableDamper(velocities=(0.1, 0.0, 0.3), forces=(1.0, 0.0, 3.0))
-    with pytest.raises(InputError, match="at most 7"):
-        TableDamper(velocities=tuple(np.linspace(-1, 1, 8)), forces=tuple(np.linspace(-1, 1, 8)))
+    with pytest.raises(InputError, match="at most 15"):
+        TableDamper(velocities=tuple(np.linspace(-1, 1, 16)), forces=tuple(np.linspace(-1, 1, 16)))
     with pytest.raises(InputError, match="dissipative"):
         TableDamper(velocities=(-1.0, 0.0, 1.0), forces=(-1.0, 0.5, 2.0))
     with pytest.raises(InputError, match="beta"):
@@ -299,4 +304,5 @@ def test_bouc_wen_monotone_loading_closed_form() -> None:
 
 def test_kind_codes() -> None:
     assert [d.kind for d in ALL] == [kinds.LINEAR_DAMPER, kinds.BILINEAR_DAMPER,
-                                     kinds.TABLE_DAMPER, kinds.BESINGER_DAMPER, kinds.BOUC_WEN]
+                                     kinds.TABLE_DAMPER, kinds.BESINGER_DAMPER, kinds.BOUC_WEN,
+                                     kinds.TABLE_DAMPER]

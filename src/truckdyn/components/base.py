@@ -31,8 +31,9 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-#: Width of a packed parameter row.
-NPAR = 16
+#: Width of a packed parameter row (a table damper's 15 points, ``1 + 2 n``, set it; the engine's
+#: time does not depend on it).
+NPAR = 32
 #: Largest number of internal states of one element.
 MAXSTATE = 2
 

@@ -368,8 +368,8 @@ class TableDamper(_DamperBase):
     *SIAM J. Numer. Anal.* 17 (1980) 238-246, with the slopes of Fritsch & Butland (as scipy's
     ``PchipInterpolator``), so no overshoot and a monotone force; outside the table: linear
     extrapolation with the end slopes. The point ``(0, 0)`` is added when the table lacks
-    ``v = 0`` (a damper has no force at rest). At most :data:`TABLE_MAX_POINTS` points (7, the
-    packed-row width), including the added origin.
+    ``v = 0`` (a damper has no force at rest). At most :data:`TABLE_MAX_POINTS` points (15, set by
+    the packed-row width), including the added origin.
     """
 
     velocities: tuple[float, ...]
