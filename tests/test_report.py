@@ -110,6 +110,30 @@ def test_run_report_contents(tandem_run, tmp_path: Path) -> None:
     assert "not assessed (the run holds no vehicle file)" in page
 
 
+def test_own_report_from_the_public_sections(tandem_run, tmp_path: Path) -> None:
+    import matplotlib.figure
+
+    from truckdyn.report import write_page
+    from truckdyn.report.html import figure_html, metrics_section, vehicle_section
+
+    ev = evaluate_run(tandem_run)
+    fig = matplotlib.figure.Figure(figsize=(8, 4))
+    ax = fig.subplots()
+    ax.plot(tandem_run["time"].values, tandem_run["accel_cg"].values)
+    out = tmp_path / "sub" / "mine.html"
+    (tmp_path / "sub").mkdir()
+    out.write_text("old", encoding="utf-8")
+    got = write_page(out, "Front <damper> study", "<p>Our notes.</p>" + vehicle_section(
+        tandem_run) + metrics_section(ev) + figure_html(fig, "CG acceleration"))
+    assert got == out and not list(out.parent.glob("*.tmp"))
+    page = out.read_text(encoding="utf-8")
+    assert_self_contained(page)
+    assert "<h1>Front &lt;damper&gt; study</h1>" in page and "<p>Our notes.</p>" in page
+    assert "<b>fancher</b>: k_upper = 1300000" in page
+    assert f"{ev.axles['middle'].road.dlc:.4g}" in page
+    assert len(images(page)) == 1 and "<figcaption>CG acceleration</figcaption>" in page
+
+
 def test_run_file_report_through_the_cli(tandem_run, tmp_path: Path, capsys) -> None:
     run = save_run(tandem_run, tmp_path / "run.nc")
     out = tmp_path / "sub" / "report.html"

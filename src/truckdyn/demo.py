@@ -704,7 +704,7 @@ def _print_summary(con: Any, summary: Sequence[dict[str, Any]]) -> None:
 def stage_report(ctx: DemoContext, results: dict[str, Any]) -> dict[str, Any]:
     """``report.html``: the identification and the trucks, then the study's folder report."""
     from truckdyn.analysis.chapter import read_results
-    from truckdyn.report.html import _page, folder_report_body
+    from truckdyn.report.html import folder_report_body, write_page
     from truckdyn.solve.export import load_run
 
     out = ctx.out
@@ -717,10 +717,8 @@ def stage_report(ctx: DemoContext, results: dict[str, Any]) -> dict[str, Any]:
             + _trucks_html(results)
             + "<h2>The study: nonlinear versus linear trucks on ISO roads</h2>\n"
             + _finding_html(results["table"]["finding"]) + study)
-    path = out / ctx.wrote("report.html", "the report (self-contained HTML)")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(_page("truckdyn demo: the chapter in one run", body), encoding="utf-8")
-    tmp.replace(path)
+    path = write_page(out / ctx.wrote("report.html", "the report (self-contained HTML)"),
+                      "truckdyn demo: the chapter in one run", body)
     return {"file": path.name, "bytes": path.stat().st_size}
 
 

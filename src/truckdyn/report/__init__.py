@@ -1,5 +1,5 @@
 """truckdyn.report: plots (matplotlib, no pyplot state) and the self-contained HTML report."""
 
-from truckdyn.report.html import build_report
+from truckdyn.report.html import build_report, html_page, write_page
 
-__all__ = ["build_report"]
+__all__ = ["build_report", "html_page", "write_page"]

@@ -158,7 +158,10 @@ def figure_html(fig: Any, caption: str, alt: str | None = None, dpi: int = DPI) 
             f"<figcaption>{_e(caption)}</figcaption></figure>")
 
 
-def _page(title: str, body: str) -> str:
+def html_page(title: str, body: str) -> str:
+    """The self-contained HTML page of ``body`` (HTML of sections, e.g. :func:`vehicle_section`,
+    :func:`metrics_section`, :func:`folder_report_body` or your own) under the heading ``title``:
+    the report's style sheet and script inline, a footer with the truckdyn version and time."""
     from truckdyn import __version__
 
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -878,7 +881,7 @@ def build_report(source: xr.Dataset | str | os.PathLike[str], out: str | os.Path
         ds = check_run(source, "dataset")
         ev = evaluate_run(ds, skip=skip, exposure_hours=exposure_hours, where="dataset")
         body = run_report_body(ds, ev, skip)
-        page = _page(title or f"truckdyn report: {_run_title(ds, ev)}", body)
+        page = html_page(title or f"truckdyn report: {_run_title(ds, ev)}", body)
     else:
         src = Path(source)
         if not src.exists():
@@ -889,19 +892,29 @@ def build_report(source: xr.Dataset | str | os.PathLike[str], out: str | os.Path
             body = folder_report_body(named, table, params, skip, exposure_hours)
             default = ("truckdyn report: the chapter study" if params
                        and params.get("study") == "chapter" else f"truckdyn report: {src.name}")
-            page = _page(title or default, body)
+            page = html_page(title or default, body)
         elif src.suffix.lower() in (".csv", ".parquet"):
             table = read_results(src)
             body = folder_report_body([], table, None, skip, exposure_hours)
-            page = _page(title or f"truckdyn report: {src.name}", body)
+            page = html_page(title or f"truckdyn report: {src.name}", body)
         elif src.suffix.lower() in (".nc", ".nc4", ".h5", ""):
             ds = load_run(src)
             ev = evaluate_run(ds, skip=skip, exposure_hours=exposure_hours, where=str(src))
             body = run_report_body(ds, ev, skip)
-            page = _page(title or f"truckdyn report: {_run_title(ds, ev)}", body)
+            page = html_page(title or f"truckdyn report: {_run_title(ds, ev)}", body)
         else:
             raise InputError(f"{src}: not a truckdyn run (.nc), results table (.csv, .parquet) "
                              "or folder of them")
+    return _write(outp, page)
+
+
+def write_page(out: str | os.PathLike[str], title: str, body: str) -> Path:
+    """Write :func:`html_page` of ``title`` and ``body`` to ``out`` (atomically: an existing file
+    is replaced only once the new one is complete) and return its path."""
+    return _write(Path(out), html_page(title, body))
+
+
+def _write(outp: Path, page: str) -> Path:
     outp.parent.mkdir(parents=True, exist_ok=True)
     tmp = outp.with_name(outp.name + ".tmp")
     tmp.write_text(page, encoding="utf-8")
@@ -916,9 +929,12 @@ __all__ = [
     "dlc_band",
     "figure_html",
     "folder_report_body",
+    "html_page",
     "metrics_section",
     "road_section",
+    "run_figures",
     "run_report_body",
     "vehicle_section",
     "verdicts_section",
+    "write_page",
 ]
