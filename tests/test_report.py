@@ -23,7 +23,7 @@ import pytest
 import xarray as xr
 
 from truckdyn.analysis import chapter_study, evaluate_run
-from truckdyn.analysis.chapter import RESULTS_FILE
+from truckdyn.analysis.chapter import RESULTS_FILE, read_results
 from truckdyn.cli import main
 from truckdyn.errors import InputError
 from truckdyn.report import build_report
@@ -253,3 +253,26 @@ def test_chapter_cli_writes_table_runs_and_report(tmp_path: Path) -> None:
     assert "36, 72" in page  # speeds in km/h: 36 and 20 m/s
     r = _cli("chapter", "--out", str(out), "--load", "half")
     assert r.returncode == 2 and "--load" in r.stderr
+    r = _cli("chapter", "--out", str(out), "--lin-amplitude", "-1mm")
+    assert r.returncode == 2 and "--lin-amplitude" in r.stderr
+
+
+def test_chapter_cli_takes_the_linearisation_point(tmp_path: Path) -> None:
+    import json
+
+    from truckdyn.analysis.chapter import PARAMS_FILE
+
+    out = tmp_path / "lin"
+    r = _cli("chapter", "--out", str(out), "--vehicles", "two-axle-planar", "--classes", "C",
+             "--speeds", "60", "--duration", "3s", "--load", "laden", "--keep", "none",
+             "--lin-amplitude", "5mm", "--lin-frequency", "2Hz", "--quiet")
+    assert r.returncode == 0, r.stderr
+    params = json.loads((out / PARAMS_FILE).read_text())
+    assert params["linearization"] == {"amplitude_m": 0.005, "frequency_hz": 2.0}
+    # the linear runs differ from those of the default linearisation (10 mm, 1.5 Hz)
+    ref = chapter_study(vehicles=("two-axle-planar",), classes=("C",), speeds_kmh=(60,),
+                        duration=3.0, laden=(True,), models=("linear",))
+    got = read_results(out / RESULTS_FILE)
+    got = got[got["model"] == "linear"]
+    assert float(got["dlc:rear"].iloc[0]) != pytest.approx(float(ref["dlc:rear"].iloc[0]),
+                                                           rel=1e-3)

@@ -459,7 +459,8 @@ def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
     for c in df.columns:
         si = column_unit(str(c))
         if c in _TEXT_COLUMNS or si is None:
-            df[c] = df[c].fillna("").astype(str)
+            # an all-empty text column (no failures) is read as float: make it text first
+            df[c] = df[c].astype(object).fillna("").astype(str)
             continue
         if c == "laden":
             df[c] = df[c].astype(str).str.lower().isin(("true", "1", "1.0"))

@@ -58,6 +58,10 @@ def chapter_cmd(
     keep: str = typer.Option("representative", "--keep",
                              help="Run files to keep: representative, all or none."),
     report: Path = typer.Option(None, "--report", help="Also write the HTML report here."),
+    lin_amplitude: str = typer.Option("10 mm", "--lin-amplitude",
+                                      help="Deflection amplitude of the linearisation."),
+    lin_frequency: str = typer.Option("1.5 Hz", "--lin-frequency",
+                                      help="Frequency of the linearisation."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress lines on stderr."),
 ) -> None:
     """The chapter's study: nonlinear versus linearised trucks over classes and speeds."""
@@ -72,11 +76,15 @@ def chapter_cmd(
     laden = {"both": (True, False), "laden": (True,), "unladen": (False,)}.get(load)
     if laden is None:
         raise InputError(f"--load: {load!r} is not laden, unladen or both")
+    amp = to_si(lin_amplitude, "m", "--lin-amplitude")
+    freq = to_si(lin_frequency, "Hz", "--lin-frequency")
+    if not (amp > 0 and freq > 0):
+        raise InputError("--lin-amplitude and --lin-frequency must be positive")
     df = chapter_study(vehicles=_names(vehicles, "--vehicles"),
                        classes=_names(classes, "--classes"), speeds_kmh=kmh,
                        duration=to_si(duration, "s", "--duration"), seed=seed, laden=laden,
                        out_dir=out, progress=not quiet, dt=to_si(dt, "s", "--dt"),
-                       keep_runs=keep)
+                       keep_runs=keep, linearization=(amp, freq))
     print(f"wrote {out / RESULTS_FILE} ({len(df)} runs)", file=sys.stderr)
     if report is not None:
         from truckdyn.report.html import build_report
