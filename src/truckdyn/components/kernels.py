@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.core import options as _nb_options
 
 from truckdyn import _jitcache
 from truckdyn.components import kinds as K
@@ -37,6 +38,9 @@ from truckdyn.components.springs import (
 from truckdyn.components.tires import point_tire_kernel_at
 
 _jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
+
+#: compile without numba's refcount runtime where the option exists (see the engine's RHS_OPTIONS)
+_NO_NRT = {"_nrt": False} if hasattr(_nb_options.DefaultOptions, "_nrt") else {}
 
 
 @njit(cache=True, inline="always")
@@ -78,7 +82,7 @@ def element_eval(kind: int, p: np.ndarray, x: float, v: float, s: np.ndarray,
     return element_eval_at(kind, p.reshape((1, p.shape[0])), 0, x, v, s, 0, ds)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **_NO_NRT)
 def element_eval_table(kind: int, p: np.ndarray, e: int, x: float, v: float, s: np.ndarray,
                        o: int, ds: np.ndarray) -> float:
     """:func:`element_eval_at` as a called (not inlined) function, for loops outside the engine

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.core import options as _nb_options
 
 from truckdyn import _jitcache
 from truckdyn.components.base import MAXSTATE
@@ -42,7 +43,10 @@ FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
 #: atomic incref/decref pair per element and stage that numba's pruning pass could not remove
 #: across the kernel switch: three quarters of the engine's time (measured with ``perf``: 55 ms
 #: -> 27 ms for 60 s of the nonlinear spatial three-axle truck at dt = 5 ms).
-RHS_OPTIONS = {"_nrt": False}
+#: ``_nrt`` is an underscore option of numba (in ``numba.core.options.DefaultOptions`` since
+#: well before 0.59); should a numba drop it, the engine compiles with the runtime: slower, the
+#: same results.
+RHS_OPTIONS = {"_nrt": False} if hasattr(_nb_options.DefaultOptions, "_nrt") else {}
 
 #: status codes written by :func:`integrate`
 OK = 0
