@@ -323,3 +323,51 @@ def test_run_api_refuses_a_locked_store(tmp_path: Path) -> None:
             run_study(spec, tmp_path / "s", executor=LocalExecutor(1))
     finally:
         st.unlock()
+
+
+SOFT = """
+[study]
+name = "soft dampers"
+vehicle = "two-axle-planar"
+road_class = "C"
+duration = "3 s"
+dt = "{dt}"
+metrics = ["body.accel_rms_m_s2", "axles.*.dlc"]
+
+[grid]
+speed = ["60 km/h"]
+"axles[rear].suspension.damper.Cc" = [12000.0, 3000.0]
+"""
+
+
+def test_auto_step_per_scenario(tmp_path: Path) -> None:
+    # a rear damper soft in compression (Cc 3000, Ce 42000) relaxes in 0.2 ms there: at 4 ms it
+    # is refused (a failed row naming the element); with dt = "auto" each scenario takes its own
+    # stable step and equals a direct simulate at that step
+    from truckdyn.solve.simulate import simulate
+    from truckdyn.solve.stability import stable_step
+    from truckdyn.study.vehicles import build_model
+    from truckdyn.study.worker import flatten_metrics, get_road
+
+    fixed = load_study(write(tmp_path, SOFT.format(dt="4 ms"), "fixed.toml"))
+    auto = load_study(write(tmp_path, SOFT.format(dt="auto"), "auto.toml"))
+    assert auto.dt_auto and not fixed.dt_auto and auto.fingerprint != fixed.fingerprint
+    run_study(fixed, tmp_path / "fixed", executor=LocalExecutor(1))
+    df = Store(tmp_path / "fixed").read().set_index("param.axles[rear].suspension.damper.Cc")
+    assert df.loc[12000.0, "status"] == "ok" and df.loc[3000.0, "status"] == "failed"
+    assert "element rear.damper0" in df.loc[3000.0, "error"]
+    s = run_study(auto, tmp_path / "auto", executor=LocalExecutor(1))
+    assert (s.done, s.failed) == (2, 0)
+    got = Store(tmp_path / "auto").read().set_index("param.axles[rear].suspension.damper.Cc")
+    assert got.loc[12000.0, "body.accel_rms_m_s2"] == df.loc[12000.0, "body.accel_rms_m_s2"]
+    info = auto.vehicles["two-axle-planar"]
+    model = build_model(info.payload(), {"axles[rear].suspension.damper.Cc": 3000.0})
+    dt = stable_step(model, 4e-3, 4e-3)
+    assert dt < 1e-3
+    sc = next(c for c in auto.scenarios() if c["overrides"]["axles[rear].suspension.damper.Cc"]
+              == 3000.0)
+    road = get_road(auto.worker_settings(), sc, model)
+    ds = simulate(model, road, sc["speed"], duration=3.0, dt=dt, output_dt=4e-3,
+                  check_dt=False, seed=int(sc["seed"]))
+    want = flatten_metrics(ds, auto.metrics)
+    assert got.loc[3000.0, "body.accel_rms_m_s2"] == want["body.accel_rms_m_s2"]

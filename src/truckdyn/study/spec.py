@@ -59,6 +59,8 @@ from truckdyn.units import to_si
 
 #: version of the scenario-id and store layout; part of every study fingerprint
 FORMAT = 1
+#: largest step of ``study.dt = "auto"`` (s), as ``truckdyn simulate --dt auto``
+AUTO_DT_MAX = 4e-3
 #: inputs that are not vehicle parameters
 SPECIAL = ("vehicle", "speed", "road_class")
 ROAD_CLASSES = "ABCDEFGH"
@@ -107,13 +109,17 @@ class StudySpec:
     chunk_size: int | None = None
     text: str = ""
     samples_info: dict[str, Any] = field(default_factory=dict)
+    #: ``study.dt = "auto"``: each scenario takes the largest step up to :attr:`dt` that is
+    #: stable for its own vehicle (:func:`truckdyn.solve.stability.stable_step`)
+    dt_auto: bool = False
 
     # ------------------------------------------------------------------ identity
     def settings(self) -> dict[str, Any]:
         """What decides how every scenario is computed (the study fingerprint covers it)."""
         return {"format": FORMAT, "name": self.name, "duration": self.duration,
-                "distance": self.distance, "dt": self.dt, "output_dt": self.output_dt,
-                "road": self.road.as_dict(), "metrics": self.metric_patterns}
+                "distance": self.distance, "dt": "auto" if self.dt_auto else self.dt,
+                "output_dt": self.output_dt, "road": self.road.as_dict(),
+                "metrics": self.metric_patterns}
 
     @property
     def fingerprint(self) -> str:
@@ -148,7 +154,8 @@ class StudySpec:
     def worker_settings(self) -> dict[str, Any]:
         """Plain data sent to the workers with every chunk of scenarios."""
         return {"vehicles": {k: v.payload() for k, v in self.vehicles.items()},
-                "dt": self.dt, "output_dt": self.output_dt, "road": self.road.as_dict(),
+                "dt": self.dt, "dt_auto": self.dt_auto, "output_dt": self.output_dt,
+                "road": self.road.as_dict(),
                 "metrics": list(self.metrics), "keep": self.keep_time_histories}
 
 
@@ -412,7 +419,9 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
         if "duration" in st else None
     distance = _quantity(st["distance"], "m", f"{label}: study.distance") \
         if "distance" in st else None
-    dt = _quantity(st.get("dt", "4 ms"), "s", f"{label}: study.dt")
+    raw_dt = st.get("dt", "4 ms")
+    dt_auto = isinstance(raw_dt, str) and raw_dt.strip().lower() == "auto"
+    dt = AUTO_DT_MAX if dt_auto else _quantity(raw_dt, "s", f"{label}: study.dt")
     output_dt = _quantity(st["output_dt"], "s", f"{label}: study.output_dt") \
         if "output_dt" in st else None
     seeds = _seeds(st.get("seeds", [1]), f"{label}: study.seeds")
@@ -456,7 +465,8 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
         grid=grid, sample_keys=sample_keys, sample_rows=sample_rows, seeds=seeds,
         duration=duration, distance=distance, dt=dt, output_dt=output_dt, road=road,
         metric_patterns=list(pats) if pats is not None else None, metrics=[],
-        keep_time_histories=keep, chunk_size=chunk, text=text, samples_info=samples_info)
+        keep_time_histories=keep, chunk_size=chunk, text=text, samples_info=samples_info,
+        dt_auto=dt_auto)
     _check_vehicles(spec, label, study_dir, dists)
     return spec
 
@@ -501,7 +511,8 @@ def _check_vehicles(spec: StudySpec, label: str, study_dir: Path | None,
                                  f"'{src}' (both set {cb if ca == cb else ca})")
         try:
             model = build_model(info, {})
-            check_time_step(model, spec.dt)
+            if not spec.dt_auto:
+                check_time_step(model, spec.dt)
         except InputError as exc:
             raise InputError(f"{label}: vehicle '{src}': {exc}") from None
         checks = [(k, v) for k, vals in grid_values.items() for v in vals]

@@ -44,21 +44,28 @@ def _lru_put(cache: OrderedDict[str, Any], key: str, value: Any, size: int) -> N
         cache.popitem(last=False)
 
 
-def get_model(settings: dict[str, Any], sc: dict[str, Any]) -> Any:
-    """The assembled model of a scenario's vehicle and overrides (time step checked once)."""
-    from truckdyn.solve.stability import check_time_step
+def get_model(settings: dict[str, Any], sc: dict[str, Any]) -> tuple[Any, float]:
+    """The assembled model of a scenario's vehicle and overrides, and its time step (checked
+    once; with ``dt_auto`` the largest stable step up to ``dt``)."""
+    from truckdyn.solve.stability import check_time_step, stable_step
 
     v = settings["vehicles"][sc["vehicle"]]
     key = canonical_json([sc["vehicle"], v["raw"], v["laden"], v["linear"], sc["overrides"],
-                          settings["dt"]])
-    model = _lru_get(_MODELS, key)
-    if model is None:
+                          settings["dt"], bool(settings.get("dt_auto")),
+                          settings.get("output_dt")])
+    got = _lru_get(_MODELS, key)
+    if got is None:
         model = build_model(v, sc["overrides"])
         if model.x_static is None:
             model.equilibrium()
-        check_time_step(model, settings["dt"])
-        _lru_put(_MODELS, key, model, MODEL_CACHE)
-    return model
+        dt = float(settings["dt"])
+        if settings.get("dt_auto"):
+            out_dt = settings["output_dt"] or max(dt, 0.004)
+            dt = stable_step(model, dt, out_dt)
+        check_time_step(model, dt)
+        got = (model, dt)
+        _lru_put(_MODELS, key, got, MODEL_CACHE)
+    return got
 
 
 def get_road(settings: dict[str, Any], sc: dict[str, Any], model: Any) -> Any:
@@ -135,9 +142,9 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
     t0 = time.perf_counter()
     out: dict[str, Any] = {"id": sc["id"], "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
-        model = get_model(settings, sc)
+        model, dt = get_model(settings, sc)
         prof = get_road(settings, sc, model)
-        ds = simulate(model, prof, sc["speed"], duration=sc["duration"], dt=settings["dt"],
+        ds = simulate(model, prof, sc["speed"], duration=sc["duration"], dt=dt,
                       output_dt=settings["output_dt"], check_dt=False, seed=int(sc["seed"]))
         metrics = flatten_metrics(ds, settings["metrics"])
         out.update(status="ok", metrics=metrics)
