@@ -298,3 +298,72 @@ def test_time_step_check_covers_the_soft_compression_of_a_besinger_damper(tmp_pa
     fine = rms(dt_ok / 4)
     assert np.max(np.abs(rms(2e-3) / fine - 1)) > 0.03
     assert np.max(np.abs(rms(dt_ok) / fine - 1)) < 0.005
+
+
+TRIDEM = """
+name = "tridem"
+mode = "planar"
+[body]
+mass = "12000 kg"
+pitch_inertia = "40000 kg*m^2"
+[[axles]]
+name = "front"
+x = "3.0 m"
+mass = "700 kg"
+suspension.spring = { model = "linear", k = "6e5 N/m" }
+suspension.damper = { model = "linear", c = "2e4 N*s/m" }
+tire = { model = "point", k = "1.8e6 N/m" }
+[[axles]]
+name = "r1"
+x = "-1.8 m"
+mass = "900 kg"
+suspension.spring = { model = "linear", k = "1.2e6 N/m" }
+suspension.damper = { model = "linear", c = "2e4 N*s/m" }
+tire = { model = "point", k = "3.5e6 N/m" }
+[[axles]]
+name = "r2"
+x = "-3.1 m"
+mass = "900 kg"
+suspension.spring = { model = "linear", k = "0.8e6 N/m" }
+suspension.damper = { model = "linear", c = "2e4 N*s/m" }
+tire = { model = "point", k = "3.5e6 N/m" }
+[[axles]]
+name = "r3"
+x = "-4.4 m"
+mass = "900 kg"
+suspension.spring = { model = "linear", k = "1.2e6 N/m" }
+suspension.damper = { model = "linear", c = "2e4 N*s/m" }
+tire = { model = "point", k = "3.5e6 N/m" }
+[[groups]]
+name = "tridem"
+type = "balance_beam"
+axles = ["r1", "r2", "r3"]
+pivot_x = "-2.9 m"
+mass = "80 kg"
+inertia = "20 kg*m^2"
+"""
+
+
+def test_tridem_on_one_beam_balances_the_moments_about_its_pivot(tmp_path: Path) -> None:
+    # one rigid beam over three axles: in equilibrium sum_i (x_i - x_p) F_i = 0 for the spring
+    # forces at the beam points over the axles (I_b beta'' = sum of their moments), and the tyres
+    # carry the whole weight; the body's own lever rule then fixes the front load
+    p = tmp_path / "tridem.toml"
+    p.write_text(TRIDEM)
+    m = load_vehicle(p)
+    assert "beta_tridem" in m.dofs and m.n_dof == 7
+    assert m.x_static is not None
+    spring = {e.axle: -m.static_force(e, float(x)) for e, x in zip(m.elements, m.x_static,
+                                                                     strict=True)
+              if e.role == "spring"}  # compression positive
+    xs = {"r1": -1.8, "r2": -3.1, "r3": -4.4}
+    moment = sum((xs[a] - (-2.9)) * spring[a] for a in xs)
+    assert abs(moment) < 1e-6 * max(spring.values())
+    total = (12000 + 80 + 700 + 3 * 900) * G
+    assert sum(m.static_loads.values()) == pytest.approx(total, rel=1e-9)
+    # the body (its weight at its CG, x = 0) and the beam (its weight at the pivot) hang on the
+    # front spring and the tridem springs: forces and moments about the CG
+    body = 12000 * G + 80 * G
+    assert spring["front"] + sum(spring[a] for a in xs) == pytest.approx(body, rel=1e-9)
+    assert spring["front"] * 3.0 + sum(spring[a] * xs[a] for a in xs) == pytest.approx(
+        80 * G * -2.9, abs=1e-6 * body)
