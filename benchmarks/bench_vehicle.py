@@ -4,7 +4,8 @@ Prints, for the nonlinear spatial three-axle truck (Besinger dampers, Fancher le
 every axle; 11 DOF, 18 elements, 12 internal states) on an ISO class C road at 60 km/h:
 
 * the compiled engine for 60 s of travel at several steps (after compilation), its speed-up
-  over real time and its RMS results against a run at an eight times smaller step;
+  over real time and its RMS results against a run at an eight times smaller step: the run
+  metrics of ``simulate --json`` and, for the record, the worst of every recorded channel;
 * the same model integrated by ``scipy.integrate.solve_ivp`` (Radau, Python right-hand side)
   over a shorter stretch, extrapolated per simulated second, and the ratio;
 * the first compilation time in a fresh process, and the peak memory of a 600 s run.
@@ -22,6 +23,7 @@ import numpy as np
 from truckdyn.road.generate import generate_profile
 from truckdyn.solve.reference import simulate_reference
 from truckdyn.solve.simulate import simulate
+from truckdyn.solve.summary import run_metrics
 from truckdyn.vehicle import load_vehicle
 
 NAME = "three-axle-balanced-spatial"
@@ -35,10 +37,11 @@ def rss():
 from truckdyn.vehicle import load_vehicle
 from truckdyn.road.generate import generate_profile
 from truckdyn.solve.simulate import simulate
+from truckdyn.solve.summary import run_metrics
 imports = rss()
 m = load_vehicle("{name}")
 r0 = generate_profile(road_class="C", length=200, n_tracks=2, track_width=2.0, seed=1)
-simulate(m, r0, 16.7, duration=1.0, dt=4e-3)
+simulate(m, r0, 16.7, duration=1.0, dt=4e-3, output_dtype="{dtype}")  # compiled for the dtype
 base = rss()
 r = generate_profile(road_class="C", length=10100, n_tracks=2, track_width=2.0, seed=1)
 tracemalloc.start()
@@ -49,8 +52,37 @@ print(imports, base, traced, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss 
 """
 
 
-def metrics(ds) -> np.ndarray:
-    return np.array([float(ds["accel_cg"].std()), *ds["tire_force"].std("time").values])
+def _flat(d: dict, prefix: str = "") -> dict[str, float]:
+    out: dict[str, float] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        elif isinstance(v, float) and "rms" in k:
+            out[prefix + k] = v
+    return out
+
+
+def run_rms(ds) -> dict[str, float]:
+    """The RMS results of ``simulate --json`` (body accelerations, per axle tyre force and
+    suspension deflection)."""
+    return _flat(run_metrics(ds))
+
+
+def channel_rms(ds) -> dict[str, float]:
+    """The RMS of every recorded channel (each DOF's displacement, velocity, acceleration, each
+    element's deflection and force, each tyre's load), dynamic part."""
+    out = {}
+    for var, dim in (("displacement", "dof"), ("velocity", "dof"), ("acceleration", "dof"),
+                     ("deflection", "element"), ("force", "element"), ("tire_force", "tire")):
+        for name, v in zip(ds[dim].values, ds[var].std("time").values, strict=True):
+            out[f"{var}[{name}]"] = float(v)
+    return out
+
+
+def worst(a: dict[str, float], b: dict[str, float]) -> tuple[float, str]:
+    devs = {k: abs(a[k] / b[k] - 1) for k in a if b[k] > 0}
+    k = max(devs, key=devs.__getitem__)
+    return devs[k], k
 
 
 def main() -> None:
@@ -59,9 +91,10 @@ def main() -> None:
     road = generate_profile(road_class="C", length=u * 600 + 100, n_tracks=2, track_width=2.0,
                             seed=1)
     simulate(truck, road, u, duration=1.0, dt=4e-3)  # compile / load cache
-    ref = simulate(truck, road, u, duration=60.0, dt=5e-4, output_dt=4e-3)
     print(f"{NAME}: {truck.n_dof} DOF, {len(truck.elements)} elements")
-    print(f"{'dt':>8} {'60 s run':>10} {'x real time':>12} {'max RMS dev vs dt/8':>20}")
+    print("RMS deviation from a run at dt/8: of the run metrics (simulate --json), and the worst "
+          "recorded channel")
+    print(f"{'dt':>8} {'60 s run':>10} {'x real time':>12} {'run metrics':>12}  worst channel")
     for dt in (5e-3, 4e-3, 2e-3, 1e-3):
         odt = 5e-3 if dt == 5e-3 else 4e-3
         best = np.inf
@@ -69,10 +102,14 @@ def main() -> None:
             t0 = time.perf_counter()
             ds = simulate(truck, road, u, duration=60.0, dt=dt, output_dt=odt, check_dt=False)
             best = min(best, time.perf_counter() - t0)
-        fine = ref if dt == 4e-3 else simulate(truck, road, u, duration=60.0, dt=dt / 8,
-                                               output_dt=odt)
-        dev = float(np.max(np.abs(metrics(ds) / metrics(fine) - 1)))
-        print(f"{dt * 1e3:6.1f}ms {best * 1e3:8.1f}ms {60 / best:12.0f} {dev * 100:19.3f}%")
+        fine = simulate(truck, road, u, duration=60.0, dt=dt / 8, output_dt=odt)
+        dev, what = worst(run_rms(ds), run_rms(fine))
+        ch, chf = channel_rms(ds), channel_rms(fine)
+        cdev, cwhat = worst(ch, chf)
+        fdev, fwhat = worst({k: v for k, v in ch.items() if k.startswith("force[")}, chf)
+        print(f"{dt * 1e3:6.1f}ms {best * 1e3:8.1f}ms {60 / best:12.0f} {dev * 100:11.3f}%  "
+              f"{cdev * 100:.2f}% {cwhat}; element forces {fdev * 100:.2f}% {fwhat}; run "
+              f"metrics worst: {what}")
     # solve_ivp baseline on 1 s, Radau with a Python RHS
     t0 = time.perf_counter()
     simulate_reference(truck, road, u, duration=1.0, rtol=1e-6, atol=1e-8)
