@@ -371,3 +371,6 @@ def test_auto_step_per_scenario(tmp_path: Path) -> None:
                   check_dt=False, seed=int(sc["seed"]))
     want = flatten_metrics(ds, auto.metrics)
     assert got.loc[3000.0, "body.accel_rms_m_s2"] == want["body.accel_rms_m_s2"]
+    # every row records the step it used
+    assert got.loc[3000.0, "dt_s"] == dt and got.loc[12000.0, "dt_s"] == 4e-3
+    assert df.loc[12000.0, "dt_s"] == 4e-3 and np.isnan(df.loc[3000.0, "dt_s"])

@@ -26,8 +26,8 @@ from truckdyn.study.vehicles import canonical_json, digest
 #: the input columns of every row, before the parameter columns
 INPUT_COLUMNS = ("scenario_id", "status", "error", "vehicle", "speed_m_s", "road_class", "seed",
                  "duration_s")
-#: bookkeeping columns after the metrics
-META_COLUMNS = ("elapsed_s", "worker", "finished_at", "history", "overrides")
+#: bookkeeping columns after the metrics (``dt_s``: the integration step the scenario used)
+META_COLUMNS = ("dt_s", "elapsed_s", "worker", "finished_at", "history", "overrides")
 #: prefix of the columns of vehicle parameters (``param.axles[1].suspension.damper.Ce``)
 PARAM_PREFIX = "param."
 
@@ -82,6 +82,7 @@ def make_row(sc: dict[str, Any], result: dict[str, Any], parameters: list[str],
     for m in metrics:
         v = got.get(m)
         row[m] = float(v) if v is not None else float("nan")
+    row["dt_s"] = float(result.get("dt_s", float("nan")))
     row["elapsed_s"] = float(result.get("elapsed_s", float("nan")))
     row["worker"] = str(result.get("worker", ""))
     row["finished_at"] = float(result.get("finished_at", time.time()))

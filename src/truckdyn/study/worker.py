@@ -143,6 +143,7 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
     out: dict[str, Any] = {"id": sc["id"], "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         model, dt = get_model(settings, sc)
+        out["dt_s"] = dt
         prof = get_road(settings, sc, model)
         ds = simulate(model, prof, sc["speed"], duration=sc["duration"], dt=dt,
                       output_dt=settings["output_dt"], check_dt=False, seed=int(sc["seed"]))
