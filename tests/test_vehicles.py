@@ -367,3 +367,38 @@ def test_tridem_on_one_beam_balances_the_moments_about_its_pivot(tmp_path: Path)
     assert spring["front"] + sum(spring[a] for a in xs) == pytest.approx(body, rel=1e-9)
     assert spring["front"] * 3.0 + sum(spring[a] * xs[a] for a in xs) == pytest.approx(
         80 * G * -2.9, abs=1e-6 * body)
+
+
+def test_engine_right_hand_side_has_no_reference_counting() -> None:
+    # the engine's right-hand side runs 4 times per step for every element; compiled with
+    # numba's refcount runtime it spent three quarters of its time in atomic incref/decref
+    # (BENCHMARKS.md). Compile it afresh for the engine's argument types and read the LLVM IR:
+    # no NRT refcount call may remain (and with the runtime on, there are some: the check bites)
+    from numba import njit
+
+    from truckdyn.components.base import MAXSTATE
+    from truckdyn.solve import engine
+
+    if not engine.RHS_OPTIONS:
+        pytest.skip("this numba has no _nrt option: the engine runs with the runtime (slower)")
+    m = load_vehicle("three-axle-balanced-spatial")
+    arr = m.kernel_arrays()
+    n, ne, nc, ns = m.n_dof, len(m.elements), len(m.contacts), int(arr["nstate"])
+    gd = np.ascontiguousarray(m.row_matrix())
+    minv = np.linalg.inv(m.mass)
+    st = np.zeros(ns + MAXSTATE)
+    st[:ns] = m.s_static
+    qdd, dst, xe, fe = np.zeros(n), np.zeros(ns + MAXSTATE), np.zeros(ne), np.zeros(ne)
+    args = (np.zeros(n), np.zeros(n), st, 0, np.ascontiguousarray(minv @ gd.T), minv @ m.weight,
+            arr["kind"], arr["par"], gd, np.asarray(m.x_static, dtype=float), arr["soff"],
+            arr["rin"], np.zeros((nc, 4)), 0.0, 1.0, np.zeros(nc), np.zeros(3), np.ones(3),
+            np.zeros(nc), np.zeros(nc), qdd, dst, xe, fe)
+    engine._rhs(*args)
+    # at rest in static equilibrium on a flat road: no acceleration, no state rates
+    assert np.abs(qdd).max() < 1e-9 and np.abs(dst).max() < 1e-9
+    sig = engine._rhs.signatures[0]
+    for opts, refcounted in ((engine.RHS_OPTIONS, False), ({}, True)):
+        f = njit(cache=False, fastmath=engine.FASTMATH, **opts)(engine._rhs.py_func)
+        f.compile(sig)
+        ir = f.inspect_llvm(sig)
+        assert ("NRT_incref" in ir or "NRT_decref" in ir) == refcounted, opts
