@@ -246,20 +246,27 @@ def stage_dampers(ctx: DemoContext, results: dict[str, Any]) -> dict[str, Any]:
             "plots": {name: what for name, (_f, what) in plots.items()}}
 
 
+def _fit_table(title: str, label: str, fit: Any, true: dict[str, float]) -> Any:
+    """Rich table of fitted parameters (with standard errors) against the true ones."""
+    from rich.table import Table
+
+    tab = Table(title=title)
+    tab.add_column("parameter")
+    tab.add_column("true", justify="right")
+    tab.add_column(label, justify="right")
+    tab.add_column("error", justify="right")
+    for k, v in fit.params.items():
+        tab.add_row(k, f"{true[k]:.4g}", f"{v:.4g} ± {fit.stderr[k]:.2g}",
+                    f"{(v - true[k]) / true[k]:+.2%}" if true[k] else "")
+    return tab
+
+
 def _print_damper_table(con: Any, fits: dict[str, Any], true: dict[str, float],
                         checks: dict[str, dict[str, float]]) -> None:
     from rich.table import Table
 
-    tab = Table(title="Damper identification (virtual rig, 2 % noise)")
-    tab.add_column("parameter")
-    tab.add_column("true", justify="right")
-    tab.add_column("Besinger fit", justify="right")
-    tab.add_column("error", justify="right")
-    bes = fits["besinger"]
-    for k, v in bes.params.items():
-        tab.add_row(k, f"{true[k]:.4g}", f"{v:.4g} ± {bes.stderr[k]:.2g}",
-                    f"{(v - true[k]) / true[k]:+.2%}" if true[k] else "")
-    con.print(tab)
+    con.print(_fit_table("Damper identification (virtual rig, 2 % noise)", "Besinger fit",
+                         fits["besinger"], true))
     cmp = Table(title="Damper force-history NRMSE by model")
     cmp.add_column("model")
     cmp.add_column("sine matrix (fitted)", justify="right")
@@ -342,16 +349,8 @@ def _print_spring_table(con: Any, fits: dict[str, Any], true: dict[str, float],
                         checks: dict[str, float]) -> None:
     from rich.table import Table
 
-    tab = Table(title="Leaf-spring identification (virtual rig, 2 % noise)")
-    tab.add_column("parameter")
-    tab.add_column("true", justify="right")
-    tab.add_column("Fancher fit", justify="right")
-    tab.add_column("error", justify="right")
-    fan = fits["fancher"]
-    for k, v in fan.params.items():
-        tab.add_row(k, f"{true[k]:.4g}", f"{v:.4g} ± {fan.stderr[k]:.2g}",
-                    f"{(v - true[k]) / true[k]:+.2%}" if true[k] else "")
-    con.print(tab)
+    con.print(_fit_table("Leaf-spring identification (virtual rig, 2 % noise)", "Fancher fit",
+                         fits["fancher"], true))
     cmp = Table(title="Leaf-spring load-history NRMSE by model")
     cmp.add_column("model")
     cmp.add_column("stepwise + sine (fitted)", justify="right")
