@@ -30,6 +30,16 @@ def _envelopes(ax: Any, spring: Spring | None, d_min: float, d_max: float) -> No
     ax.plot(d * 1e3, spring.lower(d) / 1e3, "--", color="0.45", lw=0.9)
 
 
+def _finish_loops(ax: Any, items: Sequence[LeafSpringTest], spring: Spring | None) -> None:
+    """Envelopes over the tests' deflection range, labels, grid and legend of a loop panel."""
+    d_all = np.concatenate([t.deflection for t in items])
+    _envelopes(ax, spring, float(d_all.min()), float(d_all.max()))
+    ax.set_xlabel("deflection (compression) [mm]")
+    ax.set_ylabel("load [kN]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def plot_leaf_spring_test(tests: LeafSpringTest | Sequence[LeafSpringTest],
                           spring: Spring | None = None, title: str | None = None) -> Figure:
     """Force-deflection loops (left) and the deflection and force histories (right)."""
@@ -38,12 +48,7 @@ def plot_leaf_spring_test(tests: LeafSpringTest | Sequence[LeafSpringTest],
     ax, ax_t = fig.subplots(1, 2)
     for t in items:
         ax.plot(t.deflection * 1e3, t.force / 1e3, lw=0.9, label=t.name or None)
-    d_all = np.concatenate([t.deflection for t in items])
-    _envelopes(ax, spring, float(d_all.min()), float(d_all.max()))
-    ax.set_xlabel("deflection (compression) [mm]")
-    ax.set_ylabel("load [kN]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish_loops(ax, items, spring)
     ax_f = ax_t.twinx()
     offset = 0.0
     for t in items:
@@ -89,12 +94,7 @@ def plot_leaf_spring_fit(tests: LeafSpringTest | Sequence[LeafSpringTest], resul
         tt = t.time - t.time[0] + offset
         ax_r.plot(tt, (t.force - pred) / 1e3, lw=0.6, color=color)
         offset = float(tt[-1])
-    d_all = np.concatenate([t.deflection for t in items])
-    _envelopes(ax, spring, float(d_all.min()), float(d_all.max()))
-    ax.set_xlabel("deflection (compression) [mm]")
-    ax.set_ylabel("load [kN]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish_loops(ax, items, spring)
     ax_r.set_xlabel("time [s] (tests end to end)")
     ax_r.set_ylabel("measured - fitted [kN]")
     ax_r.grid(alpha=0.3)
