@@ -189,20 +189,22 @@ def _track(track: int | None, kind: str) -> int | None:
     return int(track)
 
 
-def half_sine_bump(height: float, length: float, at: float, track: int | None = None) -> Event:
-    """Half-sine bump ``h sin(pi (x - at)/L)`` of height ``height`` and length ``length`` (m)."""
-    k = "half_sine_bump"
+def _height_length(k: str, height: float, length: float, at: float,
+                   track: int | None) -> Event:
+    """An event of kind ``k`` given by its height and length (checked)."""
     L = _pos("length", length, k)
     return Event(k, _fin("at", at, k), L, {"height": _fin("height", height, k), "length": L},
                  _track(track, k))
+
+
+def half_sine_bump(height: float, length: float, at: float, track: int | None = None) -> Event:
+    """Half-sine bump ``h sin(pi (x - at)/L)`` of height ``height`` and length ``length`` (m)."""
+    return _height_length("half_sine_bump", height, length, at, track)
 
 
 def cosine_bump(height: float, length: float, at: float, track: int | None = None) -> Event:
     """Cosine (haversine) bump ``h/2 (1 - cos(2 pi (x - at)/L))`` (m)."""
-    k = "cosine_bump"
-    L = _pos("length", length, k)
-    return Event(k, _fin("at", at, k), L, {"height": _fin("height", height, k), "length": L},
-                 _track(track, k))
+    return _height_length("cosine_bump", height, length, at, track)
 
 
 def pothole(depth: float, length: float, at: float, edge: float = 0.0, shape: str = "box",
@@ -235,10 +237,7 @@ def step(height: float, at: float, track: int | None = None) -> Event:
 
 def ramp(height: float, length: float, at: float, track: int | None = None) -> Event:
     """Linear change of level by ``height`` (m) over ``length`` (m), starting at ``at``."""
-    k = "ramp"
-    L = _pos("length", length, k)
-    return Event(k, _fin("at", at, k), L, {"height": _fin("height", height, k), "length": L},
-                 _track(track, k))
+    return _height_length("ramp", height, length, at, track)
 
 
 def speed_hump(height: float, length: float, at: float, shape: str = "circular",
