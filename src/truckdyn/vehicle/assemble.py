@@ -194,18 +194,15 @@ def assemble(cfg: VehicleConfig, base_dir: Path | None = None,
             top_body = body_point(a.x, sy * susp_track)
             top_spring = beam_end.get((a.name, side), top_body)
             top_damper = beam_end[(a.name, side)] if a.name in damper_on_beam else top_body
-            for k, sd in enumerate(a.suspension.all_springs()):
-                comp = load_component("spring", sd, f"{base}.suspension.spring"
-                                      + (f"s[{k}]" if a.suspension.springs else ""), base_dir)
-                elements.append(ModelElement(f"{tag}.spring{k}", "spring", comp,
-                                             _add((top_spring, 1.0), (bottom_s, -1.0)),
-                                             a.name, side))
-            for k, dd in enumerate(a.suspension.all_dampers()):
-                comp = load_component("damper", dd, f"{base}.suspension.damper"
-                                      + (f"s[{k}]" if a.suspension.dampers else ""), base_dir)
-                elements.append(ModelElement(f"{tag}.damper{k}", "damper", comp,
-                                             _add((top_damper, 1.0), (bottom_s, -1.0)),
-                                             a.name, side))
+            for role, specs, listed, top in (
+                    ("spring", a.suspension.all_springs(), a.suspension.springs, top_spring),
+                    ("damper", a.suspension.all_dampers(), a.suspension.dampers, top_damper)):
+                for k, spec in enumerate(specs):
+                    comp = load_component(role, spec, f"{base}.suspension.{role}"
+                                          + (f"s[{k}]" if listed else ""), base_dir)
+                    elements.append(ModelElement(f"{tag}.{role}{k}", role, comp,
+                                                 _add((top, 1.0), (bottom_s, -1.0)),
+                                                 a.name, side))
             tire = load_component("tire", a.tire, f"{base}.tire", base_dir)
             contacts.append(Contact(f"{tag}.contact", a.x - xcg, track,
                                     getattr(tire, "envelope_length", 0.0)))
