@@ -39,8 +39,13 @@ from truckdyn.components.tires import point_tire_kernel_at
 
 _jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
 
-#: compile without numba's refcount runtime where the option exists (see the engine's RHS_OPTIONS)
-_NO_NRT = {"_nrt": False} if hasattr(_nb_options.DefaultOptions, "_nrt") else {}
+#: numba options that compile a function without the reference-counting runtime (NRT), for
+#: loops over the element kernels that allocate nothing: with the runtime every array handed to
+#: an inlined kernel cost an atomic incref/decref pair per call, three quarters of the engine's
+#: time (BENCHMARKS.md). ``_nrt`` is an underscore option of numba (in
+#: ``numba.core.options.DefaultOptions`` since well before 0.59); should a numba drop it, these
+#: functions compile with the runtime: slower, the same results.
+NO_NRT = {"_nrt": False} if hasattr(_nb_options.DefaultOptions, "_nrt") else {}
 
 
 @njit(cache=True, inline="always")
@@ -82,12 +87,12 @@ def element_eval(kind: int, p: np.ndarray, x: float, v: float, s: np.ndarray,
     return element_eval_at(kind, p.reshape((1, p.shape[0])), 0, x, v, s, 0, ds)
 
 
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
 def element_eval_table(kind: int, p: np.ndarray, e: int, x: float, v: float, s: np.ndarray,
                        o: int, ds: np.ndarray) -> float:
     """:func:`element_eval_at` as a called (not inlined) function, for loops outside the engine
     that call it from several places (the rig driver): compiled once, no views per call, and
     without numba's reference-counting runtime (it allocates nothing; with the runtime the arrays
     passed to the inlined kernels cost an atomic incref/decref pair per call, see
-    :data:`truckdyn.solve.engine.RHS_OPTIONS`)."""
+    :data:`NO_NRT`)."""
     return element_eval_at(kind, p, e, x, v, s, o, ds)

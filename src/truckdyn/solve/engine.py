@@ -26,11 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numba.core import options as _nb_options
 
 from truckdyn import _jitcache
 from truckdyn.components.base import MAXSTATE
-from truckdyn.components.kernels import element_eval_at
+from truckdyn.components.kernels import NO_NRT, element_eval_at
 
 _jitcache.refresh(__file__)
 
@@ -38,15 +37,12 @@ _jitcache.refresh(__file__)
 #: products vectorise (about 6 % faster); no 'nnan'/'ninf', so the divergence check stays exact
 FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
 
-#: The right-hand side is compiled without numba's reference-counting runtime (NRT). It allocates
-#: nothing, and with the runtime on, every array handed to an inlined element kernel got an
-#: atomic incref/decref pair per element and stage that numba's pruning pass could not remove
-#: across the kernel switch: three quarters of the engine's time (measured with ``perf``: 55 ms
-#: -> 27 ms for 60 s of the nonlinear spatial three-axle truck at dt = 5 ms).
-#: ``_nrt`` is an underscore option of numba (in ``numba.core.options.DefaultOptions`` since
-#: well before 0.59); should a numba drop it, the engine compiles with the runtime: slower, the
-#: same results.
-RHS_OPTIONS = {"_nrt": False} if hasattr(_nb_options.DefaultOptions, "_nrt") else {}
+#: The right-hand side is compiled without numba's reference-counting runtime (NRT,
+#: :data:`~truckdyn.components.kernels.NO_NRT`): it allocates nothing, and with the runtime on,
+#: every array handed to an inlined element kernel got an atomic incref/decref pair per element
+#: and stage that numba's pruning pass could not remove across the kernel switch (measured with
+#: ``perf``: 55 ms -> 27 ms for 60 s of the nonlinear spatial three-axle truck at dt = 5 ms).
+RHS_OPTIONS = NO_NRT
 
 #: status codes written by :func:`integrate`
 OK = 0
