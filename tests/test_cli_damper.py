@@ -32,6 +32,7 @@ def test_rig_fit_json_and_params_toml(tmp_path: Path) -> None:
     assert set(doc["params"]) == {"Cc", "Ce", "Cb", "vlim", "alpha", "k1", "k2"}
     assert len(doc["tests"]) == 5 and doc["nrmse"] < 0.03
     assert set(doc["baselines"]) == {"linear", "bilinear"}
+    assert doc["identifiability"]["parameters"]["k1"]["identifiable"] is True
     dmp = damper_from_toml(tmp_path / "params.toml")
     assert isinstance(dmp, BesingerDamper)
     assert dmp.Ce == pytest.approx(doc["params"]["Ce"])
@@ -82,3 +83,19 @@ def test_demo_writes_its_files(tmp_path: Path) -> None:
     fits = json.loads((out / "damper_fits.json").read_text())
     assert fits["besinger"]["nrmse"] < fits["bilinear"]["nrmse"] < fits["linear"]["nrmse"]
     assert "Besinger" in r.stdout
+
+
+def test_fit_of_table_damper_data_reports_k1_not_identifiable(tmp_path: Path) -> None:
+    (tmp_path / "table.toml").write_text(
+        'model = "table"\nvelocities = [-0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6]\n'
+        "forces = [-2700.0, -1900.0, -1000.0, -450.0, 1200.0, 3000.0, 6000.0, 8000.0]\n")
+    r = _run("rig", "damper", "table.toml", "--freqs", "1,2.5", "--amps", "10mm,20mm",
+             "--noise", "0.01", "--seed", "2", "--out", "rig.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = _run("fit", "damper", "rig.csv", "--json", "--out", "fit.toml", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    k1 = json.loads(r.stdout)["identifiability"]["parameters"]["k1"]
+    assert k1["identifiable"] is False and "rigid series spring" in k1["reason"]
+    assert damper_from_toml(tmp_path / "fit.toml").model == "table"  # the limit model
+    r = _run("fit", "damper", "rig.csv", cwd=tmp_path)
+    assert r.returncode == 0 and "identifiable" in r.stdout and "no: data" in r.stdout

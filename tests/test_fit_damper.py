@@ -9,6 +9,7 @@ from truckdyn.components.dampers import (
     BesingerDamper,
     BilinearDamper,
     LinearDamper,
+    TableDamper,
     damper_from_toml,
 )
 from truckdyn.errors import InputError
@@ -119,3 +120,69 @@ def test_bad_requests() -> None:
     bad[0].force[3] = np.nan
     with pytest.raises(InputError, match="column 'force', row 4"):
         fit_damper(bad)
+
+
+# --- other physics, identifiability and limits (issue 17) ---
+
+#: an ordinary digressive dyno curve: no series stiffness, no hysteresis
+TABLE = TableDamper(velocities=(-0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6),
+                    forces=(-2700.0, -1900.0, -1000.0, -450.0, 1200.0, 3000.0, 6000.0, 8000.0))
+
+
+def _with_random(damper, seed: int) -> DamperTestData:
+    sines = sine_matrix_test(damper, [1.0, 2.5], [0.01, 0.02], noise=0.01, seed=seed)
+    return DamperTestData([*sines, *random_test(damper, duration=8.0, noise=0.01, seed=seed)])
+
+
+def test_table_damper_data_flag_k1_and_fall_back_to_the_rigid_limit() -> None:
+    res = fit_damper(_with_random(TABLE, 5), "besinger")
+    assert res.success
+    assert res.params["k1"] == np.inf and res.params["k2"] == 0.0
+    flag = res.identifiability.flags["k1"]
+    assert not flag.identifiable and "rigid series spring" in flag.reason
+    assert not res.identifiability.flags["k2"].identifiable
+    assert res.unidentified().keys() == {"k1", "k2"}
+    doc = res.to_json()
+    assert doc["identifiability"]["parameters"]["k1"]["identifiable"] is False
+    assert "rigid series spring" in doc["identifiability"]["parameters"]["k1"]["reason"]
+    assert doc["params"]["k1"] is None
+    # the fall-back is the static law, handed over as a memoryless table damper
+    assert isinstance(res.model, TableDamper)
+    law = BesingerDamper(**{**res.params, "k1": 1.0})
+    v = np.linspace(-0.3, 0.3, 61)
+    v = v[np.abs(v - law.vlim) > 0.02]  # (the table rounds the knee's jump)
+    table = [res.model.force(0.0, float(x), np.zeros(0)) for x in v]
+    np.testing.assert_allclose(table, law.static_force(v), atol=0.02 * np.ptp(table))
+    # a bounded search: no wandering along k1 -> inf
+    assert res.extra["stages"]["evaluations"] < 80
+    assert any("rigid series spring" in w for w in res.warnings)
+
+
+def test_rigid_truth_recovered_exactly() -> None:
+    law = BesingerDamper(Cc=5e3, Ce=2.4e4, Cb=6e3, vlim=0.15, alpha=0.03, k1=1.0)
+    data = sine_matrix_test(LinearDamper(1.0), [1.0, 2.5], [0.01, 0.02], cycles=2)
+    for t in data:  # the rigid limit of the Besinger model: F = Fc(v) exactly
+        t.force = law.static_force(t.velocity)
+    res = fit_damper(data, "besinger")
+    assert res.params["k1"] == np.inf and res.nrmse < 1e-6
+    for k in ("Cc", "Ce", "Cb", "alpha"):
+        assert res.params[k] == pytest.approx(getattr(law, k), rel=1e-4), k
+    assert res.params["vlim"] == pytest.approx(law.vlim, rel=2e-3)  # (sampled knee)
+
+
+def test_linear_series_spring_limit_recovered_exactly() -> None:
+    lin = BesingerDamper(Cc=5e3, Ce=2.4e4, Cb=6e3, vlim=0.15, alpha=0.03, k1=1e6, k2=0.0)
+    res = fit_damper(sine_matrix_test(lin, noise=0.01, seed=8), "besinger")
+    assert res.success
+    assert res.params["k2"] == 0.0 and res.extra["limit"].startswith("linear")
+    assert "linear series spring" in res.identifiability.flags["k2"].reason
+    assert res.params["k1"] == pytest.approx(1e6, rel=0.05)
+    assert res.identifiability.flags["k1"].identifiable
+    assert isinstance(res.model, BesingerDamper)
+
+
+def test_besinger_data_identify_every_parameter(besinger_fit) -> None:
+    ident = besinger_fit.identifiability
+    assert ident.unidentified() == []
+    assert besinger_fit.extra["limit"] is None
+    assert 0.8 < ident.kappa < 1.5  # white measurement noise: uncorrelated residuals

@@ -38,23 +38,30 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 from scipy.optimize import least_squares, nnls
 
-from truckdyn import _jitcache
 from truckdyn.components.dampers import (
     MAX_DAMPING_RATIO,
     BesingerDamper,
     BilinearDamper,
     LinearDamper,
-    besinger_drive_implicit,
-    besinger_fc,
+    TableDamper,
 )
 from truckdyn.errors import InputError
+from truckdyn.identify import besinger_sensitivity as bsens
+from truckdyn.identify.identifiability import (
+    CHI2_1_99,
+    Identifiability,
+    Limit,
+    ParameterFlag,
+    assess,
+    autocorrelation_factor,
+    covariance,
+    limit_test,
+    score_test,
+)
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.damper_data import DamperTest, DamperTestData, check_test, read_damper_csv
-
-_jitcache.refresh(__file__)  # cached kernels here call the component kernels of other files
 
 MODELS = ("besinger", "bilinear", "linear")
 BESINGER_PARAMS = ("Cc", "Ce", "Cb", "vlim", "alpha", "k1", "k2")
@@ -93,38 +100,6 @@ def _prepare(data: DamperTestData) -> _Data:
     w = np.concatenate([np.full(t.n, 1.0 / max(float(np.ptp(t.force)), 1e-12)) for t in tests])
     return _Data(tests, cat["time"], cat["velocity"], cat["displacement"], cat["force"], w,
                  offsets, nwarm)
-
-
-@njit(cache=True)
-def _spring_deflection(k1: float, k2: float, f: float) -> float:
-    y = f / k1
-    if k2 == 0.0:
-        return y
-    for _ in range(60):  # Newton on the convex-concave odd cubic, started at the linear root
-        g = y * (k1 + k2 * y * y) - f
-        dy = g / (k1 + 3.0 * k2 * y * y)
-        y -= dy
-        if abs(dy) <= 1e-15 * (abs(y) + 1e-300):
-            break
-    return y
-
-
-@njit(cache=True)
-def _predict_besinger(p: np.ndarray, t: np.ndarray, v: np.ndarray, offsets: np.ndarray,
-                      nwarm: np.ndarray, nsub: int, out: np.ndarray) -> None:
-    """Force histories of all tests (warm-started over one period for sine tests)."""
-    ntest = offsets.shape[0] - 1
-    ytmp = np.empty(t.shape[0])
-    for i in range(ntest):
-        a = offsets[i]
-        b = offsets[i + 1]
-        y0 = _spring_deflection(p[8], p[9], besinger_fc(p, v[a]))
-        nw = nwarm[i]
-        if nw > 1:
-            besinger_drive_implicit(p, t[a:a + nw + 1], v[a:a + nw + 1], y0, nsub,
-                                    out[a:a + nw + 1], ytmp[a:a + nw + 1])
-            y0 = ytmp[a + nw]
-        besinger_drive_implicit(p, t[a:b], v[a:b], y0, nsub, out[a:b], ytmp[a:b])
 
 
 def _as_data(data: DamperTestData | str | os.PathLike[str] | list[DamperTest]
@@ -258,60 +233,165 @@ def _k1_start(d: _Data, c: float) -> float:
 
 
 # --------------------------------------------------------------------------------------------
-# Besinger, stages 2-3: dynamic fit
+# Besinger, stages 2-3: dynamic fit in the compliance form, limit tests, identifiability
 # --------------------------------------------------------------------------------------------
 
+#: Limits of the Besinger parameters (finite points of the fit's parametrisation); ``k1`` and
+#: ``k2`` are tested in the compliance form ``u = 1/k1``, ``rho`` (see :mod:`.besinger_sensitivity`)
+BESINGER_LIMITS = {
+    "k1": Limit(0.0, "a rigid series spring", implies=("k2",)),
+    "k2": Limit(0.0, "a linear series spring"),
+    "alpha": Limit(0.0, "the bilinear law (alpha -> 0)"),
+}
+_S_MAX = 20.0     # largest dimensionless compliance u c omega_ref (a lag of 87 degrees)
+_RHO_MAX = 10.0   # largest relative cubic stiffening at the largest measured force
+_MAX_NSUB = 16
 
-class _Besinger:
-    """Parameter map theta -> SI and the dynamic residual."""
 
-    def __init__(self, d: _Data, k1_0: float) -> None:
-        self.d = d
-        fmax = float(np.max(np.abs(d.f)))
-        self.yref2 = (fmax / k1_0) ** 2
-        self.out = np.empty(d.t.size)
+class _Compliance:
+    """The fit's parameters ``theta`` and the weighted residuals with their exact Jacobian.
 
-    def to_si(self, th: np.ndarray) -> dict[str, float]:
+    ``theta = (ln Cc, ln(Ce/Cc), ln Cb, ln vlim, alpha/v_ref, u k_ref, rho)`` maps to the vector
+    ``q = (Cc, Ce, Cb, vlim, alpha, u, rho)`` of :mod:`.besinger_sensitivity`; ``v_ref`` is the
+    largest measured speed and ``k_ref = c omega_ref`` the stiffness at which the series spring
+    lags the damper by 45 degrees at the data's highest frequency, so ``u k_ref`` is
+    dimensionless and of order one when the series spring matters. One evaluation gives the
+    residuals and the Jacobian (both cached for the last ``theta``).
+    """
+
+    def __init__(self, d: _Data, fref: float, kref: float, vref: float) -> None:
+        self.d, self.fref, self.kref, self.vref = d, fref, kref, vref
+        self.f = np.empty(d.t.size)
+        self.jq = np.empty((d.t.size, bsens.NQ))
+        self._at: np.ndarray | None = None
+        self.nfev = 0
+        self.u_column = False  # at u = 0: also the sensitivity to the compliance
+
+    def set_nsub(self, nsub: int) -> None:
+        if nsub != self.d.nsub:
+            self.d.nsub = nsub
+            self._at = None
+
+    def set_u_column(self, on: bool) -> None:
+        """At ``u = 0``, also compute the sensitivity to the compliance (the score test)."""
+        self.u_column = on
+        self._at = None
+
+    def q(self, th: np.ndarray) -> np.ndarray:
         cc = math.exp(th[0])
-        k1 = math.exp(th[5])
-        return {"Cc": cc, "Ce": cc * math.exp(th[1]), "Cb": math.exp(th[2]),
-                "vlim": math.exp(th[3]), "alpha": math.exp(th[4]), "k1": k1,
-                "k2": float(max(th[6], 0.0)) * k1 / self.yref2}
+        return np.array([cc, cc * math.exp(th[1]), math.exp(th[2]), math.exp(th[3]),
+                         th[4] * self.vref, th[5] / self.kref, th[6]])
 
-    def from_si(self, p: dict[str, float]) -> np.ndarray:
+    def theta(self, p: dict[str, float], u: float, rho: float) -> np.ndarray:
         return np.array([math.log(p["Cc"]), math.log(p["Ce"] / p["Cc"]), math.log(p["Cb"]),
-                         math.log(p["vlim"]), math.log(p["alpha"]), math.log(p["k1"]),
-                         p["k2"] * self.yref2 / p["k1"]])
+                         math.log(p["vlim"]), p["alpha"] / self.vref, u * self.kref, rho])
 
-    def dp_dtheta(self, th: np.ndarray) -> np.ndarray:
-        p = self.to_si(th)
-        m = np.zeros((7, 7))
-        m[0, 0] = p["Cc"]
-        m[1, 0] = m[1, 1] = p["Ce"]
-        m[2, 2] = p["Cb"]
-        m[3, 3] = p["vlim"]
-        m[4, 4] = p["alpha"]
-        m[5, 5] = p["k1"]
-        m[6, 5] = p["k2"]
-        m[6, 6] = p["k1"] / self.yref2
+    def dq_dtheta(self, th: np.ndarray) -> np.ndarray:
+        q = self.q(th)
+        m = np.zeros((bsens.NQ, bsens.NQ))
+        m[0, 0] = q[0]
+        m[1, 0] = m[1, 1] = q[1]
+        m[2, 2] = q[2]
+        m[3, 3] = q[3]
+        m[4, 4] = self.vref
+        m[5, 5] = 1.0 / self.kref
+        m[6, 6] = 1.0
         return m
 
+    def _eval(self, th: np.ndarray) -> None:
+        if self._at is not None and np.array_equal(th, self._at):
+            return
+        d = self.d
+        q = self.q(th)
+        if q[5] <= 0.0 and not self.u_column:
+            # the rigid limit, its parameters only: the static law (columns u, rho left 0)
+            self.jq[:, 5:] = 0.0
+            bsens.static_law(q, d.v, self.f, self.jq[:, :5])
+        else:
+            bsens.predict_all(q, self.fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, self.f,
+                              self.jq, True)
+        self._at = th.copy()
+        self.nfev += 1
+
     def predict(self, th: np.ndarray) -> np.ndarray:
-        p = self.to_si(th)
-        row = BesingerDamper(**p).packed()
-        _predict_besinger(row, self.d.t, self.d.v, self.d.offsets, self.d.nwarm, self.d.nsub,
-                          self.out)
-        return self.out
+        self._eval(th)
+        return self.f
 
     def residual(self, th: np.ndarray) -> np.ndarray:
-        return (self.predict(th) - self.d.f) * self.d.w
+        self._eval(th)
+        return (self.f - self.d.f) * self.d.w
+
+    def jac_q(self, th: np.ndarray) -> np.ndarray:
+        """d(residual)/dq (the columns in the reported units, ``u`` and ``rho`` for k1, k2)."""
+        self._eval(th)
+        return self.jq * self.d.w[:, None]
+
+    def jac_theta(self, th: np.ndarray) -> np.ndarray:
+        return self.jac_q(th) @ self.dq_dtheta(th)
+
+    def si(self, th: np.ndarray) -> dict[str, float]:
+        """SI parameters; ``k1 = inf`` (and ``k2 = 0``) at the rigid limit ``u = 0``."""
+        q = self.q(th)
+        out = dict(zip(BESINGER_PARAMS[:5], map(float, q[:5]), strict=True))
+        if q[5] <= 0.0:
+            out.update(k1=math.inf, k2=0.0)
+        else:
+            k1 = 1.0 / q[5]
+            out.update(k1=k1, k2=float(q[6]) * k1 ** 3 / self.fref ** 2)
+        return out
+
+    def si_gradient(self, th: np.ndarray) -> np.ndarray:
+        """d(SI parameters)/dq: the delta method from ``(u, rho)`` to ``(k1, k2)``."""
+        q = self.q(th)
+        g = np.eye(bsens.NQ)
+        if q[5] > 0.0:
+            k1 = 1.0 / q[5]
+            k2 = q[6] * k1 ** 3 / self.fref ** 2
+            g[5, 5] = -k1 * k1
+            g[6, 5] = -3.0 * k2 * k1
+            g[6, 6] = k1 ** 3 / self.fref ** 2
+        return g
 
 
-def _substeps(d: _Data, p: dict[str, float]) -> int:
-    dmp = BesingerDamper(**p)
-    tau = dmp.time_constant(max(float(np.max(np.abs(d.v))), 1e-3))
+def _solve(model: _Compliance, th0: np.ndarray, free: np.ndarray, lo: np.ndarray,
+           hi: np.ndarray, max_nfev: int) -> tuple[np.ndarray, Any]:
+    """Bounded least squares (trust-region reflective) over the ``free`` entries of theta."""
+
+    def full(x: np.ndarray) -> np.ndarray:
+        th = th0.copy()
+        th[free] = x
+        return th
+
+    x0 = np.clip(th0[free], lo[free], hi[free])
+    sol = least_squares(lambda x: model.residual(full(x)),
+                        x0, jac=lambda x: model.jac_theta(full(x))[:, free],
+                        bounds=(lo[free], hi[free]), method="trf", x_scale="jac",
+                        max_nfev=max_nfev, xtol=1e-10, ftol=1e-10, gtol=1e-10)
+    return full(sol.x), sol
+
+
+def _substeps(d: _Data, q: np.ndarray) -> int:
+    """Substeps per sample so that a step is at most the series-spring time constant
+    ``u Fc'_min`` (1 for a rigid spring; the SDIRK is L-stable, so this is for accuracy)."""
+    cmin = min(q[0], q[1], q[2])
+    tau = q[5] * cmin
     dt = float(np.max(np.diff(d.t)[np.diff(d.t) > 0]))
-    return int(min(max(1, math.ceil(dt / tau)), 50))
+    if tau <= 0.0:
+        return 1
+    return int(min(max(1, math.ceil(dt / tau)), _MAX_NSUB))
+
+
+def _omega_ref(d: _Data) -> float:
+    """Highest test frequency (rad/s): ``2 pi f`` of sine tests, ``v_rms/x_rms`` of others."""
+    om = 0.0
+    for sl, tst in zip(d.slices(), d.tests, strict=True):
+        if tst.is_sine:
+            om = max(om, 2.0 * math.pi * tst.frequency)
+        else:
+            x = d.x[sl] - np.mean(d.x[sl])
+            om = max(om, math.sqrt(float(np.mean(d.v[sl] ** 2)) /
+                                   max(float(np.mean(x * x)), 1e-30)))
+    return om if om > 0.0 else 2.0 * math.pi
 
 
 def _test_table(d: _Data, pred: np.ndarray) -> list[dict[str, Any]]:
@@ -325,84 +405,187 @@ def _test_table(d: _Data, pred: np.ndarray) -> list[dict[str, Any]]:
     return rows
 
 
+def static_law_table(params: dict[str, float], v_min: float, v_max: float) -> TableDamper:
+    """The Besinger static law ``Fc(v)`` (eq. 2.4) as a :class:`TableDamper` over the speeds
+    ``[v_min, v_max]``: the memoryless element of the rigid limit (``k1 -> inf``).
+
+    Points: the ends, near ``alpha`` (where ``C(v)`` turns), close on both sides of the knee
+    ``vlim`` (the jump of ``Fc`` there becomes a steep segment of width ``1e-4 vlim``; the
+    neighbours at ``0.97`` and ``1.03 vlim`` confine the interpolant's bend to the knee); 14
+    points plus the origin, the table's maximum.
+    """
+    law = BesingerDamper(**{**params, "k1": 1.0, "k2": 0.0})
+    vmin, vmax = min(v_min, -1e-3), max(v_max, 1e-3)
+    a = law.alpha
+    vl = law.vlim
+    comp = [vmin, 0.5 * vmin, 0.2 * vmin, -min(3.0 * a, 0.1 * -vmin),
+            -min(0.7 * a, 0.03 * -vmin)]
+    if vl < vmax:
+        reb = [min(0.7 * a, 0.2 * vl), min(3.0 * a, 0.5 * vl), 0.85 * vl, 0.97 * vl,
+               vl * (1.0 - 1e-4), vl, 1.03 * vl, 0.4 * vl + 0.6 * vmax, vmax]
+    else:
+        reb = [min(0.7 * a, 0.03 * vmax), min(3.0 * a, 0.1 * vmax), 0.2 * vmax, 0.35 * vmax,
+               0.5 * vmax, 0.65 * vmax, 0.8 * vmax, vmax]
+    vel = sorted({round(float(x), 12) for x in comp + reb if x != 0.0})
+    while len(vel) > 14:  # (tiny data ranges can merge points; keep the ends)
+        vel.pop(len(vel) // 2)
+    forces = [float(law.static_force(x)) for x in vel]
+    return TableDamper(velocities=tuple(vel), forces=tuple(forces))
+
+
+def _assess(model: _Compliance, th: np.ndarray, free: np.ndarray, r: np.ndarray,
+            fixed_at_limit: list[str], at_bound: list[str]) -> Identifiability:
+    """Identifiability of the free parameters in the reported units (``u``, ``rho`` for k1, k2),
+    then the values and standard errors of k1, k2 converted to SI by the delta method."""
+    names = [n for n, f in zip(BESINGER_PARAMS, free, strict=True) if f]
+    q = model.q(th)
+    jq = model.jac_q(th)[:, free]
+    ident = assess(jq, r, names, q[free], limits=BESINGER_LIMITS, segments=model.d.slices(),
+                   at_bound=at_bound, fixed_at_limit=fixed_at_limit)
+    si = model.si(th)
+    cov = covariance(jq, r, ident.kappa)
+    g = model.si_gradient(th)[np.ix_(free, free)]
+    with np.errstate(invalid="ignore"):
+        cov_si = g @ cov @ g.T
+    for i, n in enumerate(names):
+        f = ident.flags[n]
+        f.value = si[n]
+        var = cov_si[i, i]
+        f.stderr = float(math.sqrt(var)) if math.isfinite(var) and var >= 0.0 else math.inf
+    for n in fixed_at_limit:
+        ident.flags[n].value = si[n]
+    ident.notes.append("k1 and k2 are tested in the compliance form u = 1/k1, "
+                       "rho = k2 (u F_ref)^2 / k1 (limits at 0); the correlation matrix is in "
+                       "that form")
+    return ident
+
+
 def _fit_besinger(d: _Data, progress: Callable[[str], None]) -> FitResult:
     warn: list[str] = []
     progress("stage 1/3: damping parameters from the force-velocity points (eq. 2.6)")
     static, knee, msgs = _fit_static(d)
     warn += msgs
+    vref = float(np.max(np.abs(d.v)))
+    fref = float(np.max(np.abs(d.f)))
     c_mid = 0.5 * (static["Cc"] + static["Ce"])
-    k1_0 = _k1_start(d, c_mid)
-    p0 = dict(static, k1=k1_0, k2=0.0)
-    d.nsub = _substeps(d, p0)
-    model = _Besinger(d, k1_0)
-    th0 = model.from_si(p0)
-    n = 7
-    lo = np.array([-np.inf, -_LOG_RATIO_MAX, -np.inf, -np.inf, -np.inf,
-                   math.log(k1_0) - 3 * math.log(10.0), 0.0])
-    hi = np.array([np.inf, _LOG_RATIO_MAX, np.inf, np.inf, np.inf,
-                   math.log(k1_0) + 3 * math.log(10.0), 10.0])
-    # stage 2: stiffness only
-    progress(f"stage 2/3: stiffness k1, k2 from the loops (start k1 = {k1_0:.3g} N/m)")
-    stiff = np.array([5, 6])
-
-    def res_k(tk: np.ndarray) -> np.ndarray:
-        th = th0.copy()
-        th[stiff] = tk
-        return model.residual(th)
-
-    s2 = least_squares(res_k, th0[stiff], bounds=(lo[stiff], hi[stiff]), method="trf",
-                       max_nfev=60)
-    th1 = th0.copy()
-    th1[stiff] = s2.x
-    stage2 = model.to_si(th1)
-    # stage 3: joint refinement
-    progress("stage 3/3: joint refinement of all seven parameters")
-    free = np.ones(n, dtype=bool)
+    kref = c_mid * _omega_ref(d)
+    model = _Compliance(d, fref, kref, vref)
+    n = bsens.NQ
+    lo = np.array([-np.inf, -_LOG_RATIO_MAX, -np.inf, math.log(0.05 * vref), 1e-4, 0.0, 0.0])
+    hi = np.array([np.inf, _LOG_RATIO_MAX, np.inf, math.log(2.0 * vref), 2.0, _S_MAX, _RHO_MAX])
+    law = np.ones(n, dtype=bool)
+    law[5:] = False
     if not knee:
-        free[2] = free[3] = False
-    d.nsub = _substeps(d, model.to_si(th1))
+        law[2] = law[3] = False
+    # the rigid limit u = 0: the static law fitted to the force histories (the limit model)
+    model.set_nsub(1)
+    th_r, s_r = _solve(model, model.theta(static, 0.0, 0.0), law, lo, hi, 50)
+    r_r = model.residual(th_r).copy()
+    cost_r = float(r_r @ r_r)
+    # score test of the rigid limit there: can a series compliance lower the cost significantly?
+    model.set_u_column(True)
+    cols = law.copy()
+    cols[5] = True
+    j_r = model.jac_theta(th_r)[:, cols]
+    model.set_u_column(False)
+    kappa_r = autocorrelation_factor(r_r, d.slices())
+    rigid, score = score_test(j_r, r_r, int(np.flatnonzero(cols).tolist().index(5)),
+                              kappa=kappa_r)
+    if rigid:
+        progress(f"score test: the data do not need a series spring (statistic {score:.3g} <= "
+                 f"{CHI2_1_99:.3g}); the rigid limit is the fit")
+        return _besinger_result(model, d, th_r, law, r_r, s_r, "rigid", warn, static, knee,
+                                lo, hi)
+    # stage 2: series compliance and stiffening, law held, from the loops' lag
+    k1_0 = _k1_start(d, c_mid)
+    s0 = float(np.clip(kref / k1_0, 1e-3, 0.5 * _S_MAX))
+    progress(f"stage 2/3: series spring from the loops (start k1 = {kref / s0:.3g} N/m)")
+    th0 = th_r.copy()
+    th0[5] = s0
+    model.set_nsub(_substeps(d, model.q(th0)))
+    stiff = np.zeros(n, dtype=bool)
+    stiff[5:] = True
+    th1, _ = _solve(model, th0, stiff, lo, hi, 40)
+    # stage 3: all parameters
+    progress("stage 3/3: joint refinement of all seven parameters (compliance form)")
+    model.set_nsub(_substeps(d, model.q(th1)))
+    free = law | stiff
+    th, s3 = _solve(model, th1, free, lo, hi, 100)
+    r = model.residual(th).copy()
+    cost = float(r @ r)
+    m = r.size
+    kappa = autocorrelation_factor(r, d.slices())
+    # limit tests (likelihood ratio, residual variance inflated by kappa): rigid, then linear
+    if limit_test(cost, cost_r, m, int(free.sum()), kappa):
+        progress("likelihood ratio: the data do not need the series spring (limit model)")
+        model.set_nsub(1)
+        return _besinger_result(model, d, th_r, law, r_r, s_r, "rigid", warn, static, knee,
+                                lo, hi)
+    limit = None
+    if th[6] <= 1e-3:
+        th_l0 = th.copy()
+        th_l0[6] = 0.0
+        free_l = free.copy()
+        free_l[6] = False
+        th_l, s_l = _solve(model, th_l0, free_l, lo, hi, 30)
+        r_l = model.residual(th_l).copy()
+        if limit_test(cost, float(r_l @ r_l), m, int(free.sum()), kappa):
+            th, free, limit, r, s3 = th_l, free_l, "linear", r_l, s_l
+    r = model.residual(th).copy()
+    return _besinger_result(model, d, th, free, r, s3, limit, warn, static, knee, lo, hi)
 
-    def res_all(tf: np.ndarray) -> np.ndarray:
-        th = th1.copy()
-        th[free] = tf
-        return model.residual(th)
 
-    s3 = least_squares(res_all, np.clip(th1[free], lo[free], hi[free]),
-                       bounds=(lo[free], hi[free]), method="trf", max_nfev=200)
-    th = th1.copy()
-    th[free] = s3.x
-    params = model.to_si(th)
-    r = model.residual(th)
+def _besinger_result(model: _Compliance, d: _Data, th: np.ndarray, free: np.ndarray,
+                     r: np.ndarray, sol: Any, limit: str | None, warn: list[str],
+                     static: dict[str, float], knee: bool, lo: np.ndarray,
+                     hi: np.ndarray) -> FitResult:
+    """The result of a Besinger fit at ``th`` (``limit``: None, "rigid" or "linear")."""
+    params = model.si(th)
     pred = model.predict(th).copy()
-    # standard errors in SI: J_p = J_theta (dp/dtheta)^-1 over the free parameters
-    jac = np.zeros((r.size, n))
-    jac[:, free] = s3.jac
-    m = model.dp_dtheta(th)
-    jp = jac[:, free] @ np.linalg.pinv(m[np.ix_(free, free)])
-    # relative scaling keeps the SVD well conditioned (columns span ~15 decades in SI)
-    scale = np.array([abs(params[k]) for k in BESINGER_PARAMS])[free]
-    scale[scale == 0.0] = m[6, 6]
-    se_free = stderr_from_jacobian(jp * scale, r, int(free.sum())) * scale
-    stderr = dict.fromkeys(BESINGER_PARAMS, math.inf)
-    for name, val in zip(np.array(BESINGER_PARAMS)[free], se_free, strict=True):
-        stderr[str(name)] = float(val)
-    success = bool(s3.status > 0)
+    at_bound = [BESINGER_PARAMS[i] for i in (1, 3) if free[i]
+                and min(abs(th[i] - lo[i]), abs(th[i] - hi[i])) < 1e-6]
+    if free[5] and abs(th[5] - hi[5]) < 1e-6:
+        at_bound.append("k1")
+    fixed = {"rigid": ["k1"], "linear": ["k2"]}.get(limit or "", [])
+    ident = _assess(model, th, free, r, fixed, at_bound)
+    if limit == "rigid":
+        ident.flags["k2"] = ParameterFlag("k2", 0.0, math.inf, False,
+                                          "has no effect with a rigid series spring")
+    if not knee:
+        for k in ("Cb", "vlim"):
+            ident.flags[k] = ParameterFlag(k, params[k], math.inf, False,
+                                           "no rebound knee in the data: not determined")
+    ident.flags = {k: ident.flags[k] for k in BESINGER_PARAMS if k in ident.flags}
+    stderr = {k: (ident.flags[k].stderr if k in ident.flags else math.inf)
+              for k in BESINGER_PARAMS}
+    success = bool(sol.status > 0)
     if not success:
-        warn.append(f"fit did not converge: {s3.message}")
-    for i, name in enumerate(BESINGER_PARAMS):
-        if free[i] and (abs(th[i] - lo[i]) < 1e-6 or abs(th[i] - hi[i]) < 1e-6):
-            if name == "k2" and th[i] <= 1e-6:
-                continue  # k2 = 0 (a linear series spring) is a legitimate answer
-            warn.append(f"{name} is at its search bound ({params[name]:.4g}): not identified "
-                        "by these data")
-    if stderr["k1"] > 0.5 * params["k1"]:
-        warn.append("k1 is poorly identified (the loops show little series-spring lag)")
-    tests = _test_table(d, pred)
+        warn.append(f"fit did not converge: {sol.message}")
+    for k in at_bound:
+        warn.append(f"{k} is at its search bound ({params[k]:.4g}): not identified by these "
+                    "data")
+    element: Any
+    if limit == "rigid":
+        element = static_law_table(params, float(np.min(d.v)), float(np.max(d.v)))
+        warn.append("k1 is not identifiable: data consistent with a rigid series spring; the "
+                    "fit falls back to the static law Fc(v) (k1 = inf), handed over as a "
+                    "table damper")
+    else:
+        element = BesingerDamper(**params)
+        for k in ("k1", "k2", "alpha"):
+            f = ident.flags.get(k)
+            if f is not None and not f.identifiable:
+                warn.append(f"{k} is not identifiable: {f.reason}")
     result = FitResult(model_name="besinger", params=params, stderr=stderr,
-                       nrmse=nrmse(d.f, pred), tests=tests, model=BesingerDamper(**params),
-                       success=success, message=str(s3.message), warnings=warn)
-    result.extra["stages"] = {"static": static, "stiffness": stage2,
-                              "evaluations": int(s2.nfev + s3.nfev)}
+                       nrmse=nrmse(d.f, pred), tests=_test_table(d, pred), model=element,
+                       success=success, message=str(sol.message), warnings=warn,
+                       identifiability=ident)
+    result.extra["stages"] = {"static": static, "evaluations": int(model.nfev),
+                              "substeps": int(d.nsub)}
+    result.extra["limit"] = {"rigid": "static law (rigid series spring, k1 = inf)",
+                             "linear": "linear series spring (k2 = 0)"}.get(limit or "")
+    if limit == "rigid":
+        result.extra["element"] = element.to_dict()
     return result
 
 

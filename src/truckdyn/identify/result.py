@@ -17,6 +17,7 @@ import numpy as np
 import tomli_w
 
 from truckdyn.components.base import ForceElement
+from truckdyn.identify.identifiability import Identifiability
 
 
 def nrmse(measured: np.ndarray, predicted: np.ndarray) -> float:
@@ -58,6 +59,15 @@ class FitResult:
     message: str = ""
     warnings: list[str] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
+    #: which parameters the data determine (:mod:`truckdyn.identify.identifiability`)
+    identifiability: Identifiability | None = None
+
+    def unidentified(self) -> dict[str, str]:
+        """Parameters the data do not determine, with the reason (empty if all are)."""
+        if self.identifiability is None:
+            return {}
+        return {k: str(f.reason) for k, f in self.identifiability.flags.items()
+                if not f.identifiable}
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict: ``model``, ``params``, ``stderr``, ``nrmse``, ``tests`` and flags."""
@@ -84,12 +94,20 @@ class FitResult:
             "warnings": self.warnings,
         }
         out.update(self.extra)
+        if self.identifiability is not None:
+            out["identifiability"] = self.identifiability.to_json()
         return clean(out)
 
     def to_toml(self, path: str | Path, source: str | None = None) -> Path:
         """Write ``model`` and the parameters (SI) as a TOML file a vehicle config can include."""
-        doc: dict[str, Any] = {"model": self.model_name}
-        doc.update({k: float(v) for k, v in self.params.items()})
+        finite = all(math.isfinite(float(v)) for v in self.params.values())
+        if not finite and self.model is not None:
+            # a limit model (e.g. the rigid limit of a Besinger fit): write the element handed
+            # over, whose parameters are finite
+            doc: dict[str, Any] = dict(self.model.to_dict())  # type: ignore[attr-defined]
+        else:
+            doc = {"model": self.model_name}
+            doc.update({k: float(v) for k, v in self.params.items()})
         meta: dict[str, Any] = {"nrmse": float(self.nrmse), "success": self.success}
         if source:
             meta["source"] = str(source)
