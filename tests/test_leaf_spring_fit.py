@@ -180,3 +180,18 @@ def test_deflection_noise_biases_a_raw_fit_and_the_deadband_removes_it() -> None
     assert res.extra["deadband"] == pytest.approx([1.8e-4, 1.8e-4], rel=0.15)
     with pytest.raises(InputError, match="deadband"):
         fit_leaf_spring(tests, deadband="wide")
+
+
+def test_fancher_fit_reports_identifiability() -> None:
+    """Fancher data identify every parameter; an elastic truth (equal envelopes) leaves beta
+    undetermined (it has no effect without a hysteresis band)."""
+    res = fit_leaf_spring([stepwise_test(S, noise=0.002, seed=5),
+                           sine_cycles_test(S, noise=0.002, seed=6)])
+    assert res.identifiability is not None
+    assert res.unidentified() == {}
+    assert res.to_json()["identifiability"]["parameters"]["beta"]["identifiable"] is True
+    elastic = FancherLeafSpring(k_upper=S.k_upper, f_upper=S.f_upper, k_lower=S.k_upper,
+                                f_lower=S.f_upper, beta=S.beta)
+    res = fit_leaf_spring([stepwise_test(elastic, noise=0.002, seed=5),
+                           sine_cycles_test(elastic, noise=0.002, seed=6)])
+    assert "beta" in res.unidentified()

@@ -45,6 +45,7 @@ from scipy.optimize import least_squares
 
 from truckdyn.components.air_spring import AirSpring
 from truckdyn.errors import InputError
+from truckdyn.identify.identifiability import Limit, assess
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.air_spring import (
     AirSpringTest,
@@ -53,6 +54,8 @@ from truckdyn.rig.air_spring import (
     simulate_air_spring,
 )
 
+#: Limits of the air-spring parameters (finite points at which the model is simpler)
+AIR_LIMITS = {"area_gradient": Limit(0.0, "a constant effective area")}
 RESERVOIRS = ("none", "orifice", "pipe", "orifice+pipe")
 BASE_PARAMS = ("area", "area_gradient", "volume", "pressure", "polytropic_index")
 #: parameters fitted on a log scale (positive)
@@ -388,9 +391,10 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
             warnings.append(f"the reservoir's relaxation frequency {fc:.3g} Hz lies outside the "
                             f"tested {min(freqs):g}-{max(freqs):g} Hz: the connection is poorly "
                             "determined")
+    ident = assess(res.jac * dudth[None, :], res.fun, names, theta, limits=AIR_LIMITS)
     return FitResult(model_name="air", params=params, stderr=stderr, nrmse=total,
                      tests=per_test, model=model, success=ok, message=message,
-                     warnings=warnings, extra=extra)
+                     warnings=warnings, extra=extra, identifiability=ident)
 
 
 def write_fit_toml(res: FitResult, path: str | os.PathLike[str], source: str | None = None

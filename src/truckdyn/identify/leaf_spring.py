@@ -38,6 +38,7 @@ deflection noise (:func:`deflection_noise`).
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections.abc import Sequence
@@ -55,6 +56,7 @@ from truckdyn.components.springs import (
     fancher_row,
 )
 from truckdyn.errors import InputError
+from truckdyn.identify.identifiability import Limit, assess
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.leaf_spring import LeafSpringTest
 
@@ -64,6 +66,11 @@ FANCHER_PARAMS = ("k_upper", "f_upper", "k_lower", "f_lower", "beta")
 LEAF_SPRING_FIT_MODELS = ("fancher", "linear")
 
 TestData = LeafSpringTest | str | os.PathLike[str]
+
+
+#: Limit of the Fancher parameters: ``beta -> 0`` switches between the envelopes at once
+FANCHER_LIMITS = {"beta": Limit(0.0, "a Coulomb friction band (beta -> 0: the load switches "
+                                     "between the envelopes at once)")}
 
 
 def _as_tests(data: TestData | Sequence[TestData]) -> list[LeafSpringTest]:
@@ -312,8 +319,21 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
         message = str(res.message)
     # standard errors in the physical parameters; J^T J = R^T R, so the small triangular factor
     # of a QR gives them cheaply
-    jac_r = np.linalg.qr(prob.jacobian(theta), mode="r")
+    jac_full = prob.jacobian(theta)
+    jac_r = np.linalg.qr(jac_full, mode="r")
     se = stderr_from_jacobian(jac_r, res.fun, theta.size)
+    sizes = np.cumsum([0] + [len(t) for t in tests])
+    ident = assess(jac_full, res.fun, [*FANCHER_PARAMS, *(f"initial_load[{i}]" for i in
+                                                          range(len(tests)))],
+                   theta, limits=FANCHER_LIMITS,
+                   segments=[slice(int(a), int(b)) for a, b in itertools.pairwise(sizes)])
+    for i in range(len(tests)):  # nuisance parameters: reported per test, not flagged
+        ident.flags.pop(f"initial_load[{i}]")
+    for k in ("f_upper", "f_lower"):  # an offset may well be near zero
+        f = ident.flags[k]
+        if f.reason is not None and f.reason.startswith("not determined by the data (standard "
+                                                        "error exceeds"):
+            f.identifiable, f.reason = True, None
     params = dict(zip(FANCHER_PARAMS, map(float, theta[:5]), strict=True))
     stderr = dict(zip(FANCHER_PARAMS, map(float, se[:5]), strict=True))
     preds = prob.model(theta)
@@ -350,7 +370,7 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
     return FitResult(
         model_name="fancher", params=params, stderr=stderr,
         nrmse=nrmse(all_p, np.concatenate(preds)), tests=per_test, model=model, success=ok,
-        message=message, warnings=warnings,
+        message=message, warnings=warnings, identifiability=ident,
         extra={"n_samples": int(all_d.size), "nfev": int(res.nfev), "start": start,
                "frame": "compression positive (deflection = compression, force = load)"})
 
