@@ -99,3 +99,21 @@ def test_fit_of_table_damper_data_reports_k1_not_identifiable(tmp_path: Path) ->
     assert damper_from_toml(tmp_path / "fit.toml").model == "table"  # the limit model
     r = _run("fit", "damper", "rig.csv", cwd=tmp_path)
     assert r.returncode == 0 and "identifiable" in r.stdout and "no: data" in r.stdout
+
+
+def test_fit_cross_validate_reports_every_model_both_ways(tmp_path: Path) -> None:
+    r = _run("rig", "damper", "--freqs", "1,2.5", "--amps", "10mm,20mm", "--random",
+             "--noise", "0.01", "--seed", "3", "--out", "rig.csv", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = _run("fit", "damper", "rig.csv", "--cross-validate", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    cv = json.loads(r.stdout)["cross_validation"]
+    assert len(cv["rows"]) == 6 and cv["best"] == "besinger"  # Besinger-made data
+    r = _run("fit", "damper", "rig.csv", "--cross-validate", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0 and "model-form check" in r.stdout
+    (tmp_path / "sines.csv").write_text(
+        "\n".join(line for line in (tmp_path / "rig.csv").read_text().splitlines()
+                  if "random" not in line) + "\n")
+    r = _run("fit", "damper", "sines.csv", "--cross-validate", cwd=tmp_path)
+    assert r.returncode == 2 and "cross-validation needs sine tests and at least one" \
+        in r.stderr

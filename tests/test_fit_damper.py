@@ -134,8 +134,12 @@ def _with_random(damper, seed: int) -> DamperTestData:
     return DamperTestData([*sines, *random_test(damper, duration=8.0, noise=0.01, seed=seed)])
 
 
-def test_table_damper_data_flag_k1_and_fall_back_to_the_rigid_limit() -> None:
-    res = fit_damper(_with_random(TABLE, 5), "besinger")
+@pytest.mark.parametrize("seed, dynamic_runs", [(6, 1), (5, 80)], ids=["score", "ratio"])
+def test_table_damper_data_flag_k1_and_fall_back_to_the_rigid_limit(seed: int,
+                                                                     dynamic_runs: int) -> None:
+    """The rigid limit is taken by the score test at the static law's fit (seed 6: one run of
+    the dynamic model) or, after the full fit, by the likelihood-ratio test (seed 5)."""
+    res = fit_damper(_with_random(TABLE, seed), "besinger")
     assert res.success
     assert res.params["k1"] == np.inf and res.params["k2"] == 0.0
     flag = res.identifiability.flags["k1"]
@@ -153,8 +157,8 @@ def test_table_damper_data_flag_k1_and_fall_back_to_the_rigid_limit() -> None:
     v = v[np.abs(v - law.vlim) > 0.02]  # (the table rounds the knee's jump)
     table = [res.model.force(0.0, float(x), np.zeros(0)) for x in v]
     np.testing.assert_allclose(table, law.static_force(v), atol=0.02 * np.ptp(table))
-    # a bounded search: no wandering along k1 -> inf
-    assert res.extra["stages"]["evaluations"] < 80
+    # a bounded search, no wandering along k1 -> inf
+    assert res.extra["stages"]["evaluations"] <= dynamic_runs
     assert any("rigid series spring" in w for w in res.warnings)
 
 

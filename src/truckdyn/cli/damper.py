@@ -123,6 +123,10 @@ def fit_damper_cmd(
         None, "--columns", help="Which file column is which, for data of other programs: "
         "time=Time,displacement=Stroke,force=Force (units after the name in [], () or a "
         "space; without a test column the file is one test)."),
+    cross_validate: bool = typer.Option(
+        False, "--cross-validate", help="Model-form check: fit every model on the sine tests "
+        "and validate it on the random test(s), and the reverse; prints a table (JSON: "
+        "\"cross_validation\")."),
 ) -> None:
     """Identify a damper model from bench-test data (Yang, Chen & Li 2015, Fig. 2.12).
 
@@ -137,10 +141,25 @@ def fit_damper_cmd(
             check_output_file(p, what)
     data = read_damper_csv(data_file, columns=columns)
     res = fit_damper(data, model, progress=None if quiet else _err)
+    report = None
+    if cross_validate:
+        from truckdyn.identify.model_form import cross_validate_damper
+
+        if not quiet:
+            _err("model-form check: cross-validation of besinger, bilinear, linear")
+        report = cross_validate_damper(data)
     if as_json:
-        print(json.dumps(res.to_json(), indent=2))
+        doc = res.to_json()
+        if report is not None:
+            doc["cross_validation"] = report.to_json()
+        print(json.dumps(doc, indent=2))
     else:
         _print_table(res)
+        if report is not None:
+            from truckdyn.cli.console import console
+            from truckdyn.cli.fit_tables import model_form_table
+
+            console().print(model_form_table(report))
     if out is not None:
         if res.success:
             res.to_toml(out, source=str(data_file))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rich.table import Table
 
+from truckdyn.identify.model_form import ModelFormReport
 from truckdyn.identify.result import FitResult
 
 
@@ -23,4 +24,18 @@ def params_table(res: FitResult, title: str, value_header: str = "value (SI)") -
             f = flags.get(k)
             row.append("" if f is None else "yes" if f.identifiable else f"no: {f.reason}")
         tab.add_row(*row)
+    return tab
+
+
+def model_form_table(rep: ModelFormReport) -> Table:
+    """Cross-validation: fit and validation NRMSE of every model, both directions."""
+    tab = Table(title=f"model-form check ({rep.component}): best = {rep.best()} (lowest mean "
+                "validation NRMSE)")
+    for col in ("model", "fitted on", "fit NRMSE", "validated on", "validation NRMSE",
+                "limit / not identified"):
+        tab.add_column(col, justify="right" if "NRMSE" in col else "left")
+    for r in rep.rows:
+        notes = "; ".join([*([r.limit] if r.limit else []), *r.unidentified])
+        tab.add_row(r.model, r.fit_on, f"{r.fit_nrmse:.2%}", r.validate_on,
+                    f"{r.validation_nrmse:.2%}", notes)
     return tab

@@ -151,6 +151,10 @@ def fit_leaf_spring_cmd(
     columns: str | None = typer.Option(
         None, "--columns", help="Which file column is which, for data of other programs: "
         "time=Time,deflection=Stroke,force=Load (units after the name in [], () or a space)."),
+    cross_validate: bool = typer.Option(
+        False, "--cross-validate", help="Model-form check: fit fancher and linear on the "
+        "stepwise test(s) and validate on the others (or the first file against the rest), "
+        "and the reverse (JSON: \"cross_validation\")."),
 ) -> None:
     """Identify a leaf-spring model from test data (Fancher: 5 parameters, least squares).
 
@@ -173,10 +177,23 @@ def fit_leaf_spring_cmd(
         band = to_si(deadband, "m", "--deadband", nonnegative=True)
     tests = [LeafSpringTest.read_csv(p, columns=columns) for p in data_files]
     res = fit_leaf_spring(tests, model, max_nfev=max_nfev, deadband=band)
+    report = None
+    if cross_validate:
+        from truckdyn.identify.model_form import cross_validate_leaf_spring
+
+        report = cross_validate_leaf_spring(tests)
     if as_json:
-        print(json.dumps(res.to_json(), indent=2))
+        doc = res.to_json()
+        if report is not None:
+            doc["cross_validation"] = report.to_json()
+        print(json.dumps(doc, indent=2))
     else:
         _print_table(res)
+        if report is not None:
+            from truckdyn.cli.console import console
+            from truckdyn.cli.fit_tables import model_form_table
+
+            console().print(model_form_table(report))
     for w in res.warnings:
         _err(f"warning: {w}")
     names = ", ".join(str(p) for p in data_files)

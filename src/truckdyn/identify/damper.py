@@ -264,17 +264,19 @@ class _Compliance:
         self.f = np.empty(d.t.size)
         self.jq = np.empty((d.t.size, bsens.NQ))
         self._at: np.ndarray | None = None
-        self.nfev = 0
-        self.u_column = False  # at u = 0: also the sensitivity to the compliance
+        self.nfev = 0          # evaluations of the dynamic model (histories + sensitivities)
+        self.nfev_static = 0   # evaluations of the static law (the rigid limit)
+        self.rigid_only = False  # evaluate u = 0 by the static law (no compliance column)
 
     def set_nsub(self, nsub: int) -> None:
         if nsub != self.d.nsub:
             self.d.nsub = nsub
             self._at = None
 
-    def set_u_column(self, on: bool) -> None:
-        """At ``u = 0``, also compute the sensitivity to the compliance (the score test)."""
-        self.u_column = on
+    def set_rigid_only(self, on: bool) -> None:
+        """Fit of the rigid limit: evaluate ``u = 0`` by the static law alone (faster; the
+        sensitivity to the compliance is then not computed)."""
+        self.rigid_only = on
         self._at = None
 
     def q(self, th: np.ndarray) -> np.ndarray:
@@ -303,15 +305,16 @@ class _Compliance:
             return
         d = self.d
         q = self.q(th)
-        if q[5] <= 0.0 and not self.u_column:
+        if q[5] <= 0.0 and self.rigid_only:
             # the rigid limit, its parameters only: the static law (columns u, rho left 0)
             self.jq[:, 5:] = 0.0
             bsens.static_law(q, d.v, self.f, self.jq[:, :5])
+            self.nfev_static += 1
         else:
             bsens.predict_all(q, self.fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, self.f,
                               self.jq, True)
+            self.nfev += 1
         self._at = th.copy()
-        self.nfev += 1
 
     def predict(self, th: np.ndarray) -> np.ndarray:
         self._eval(th)
@@ -353,21 +356,85 @@ class _Compliance:
         return g
 
 
+@dataclass
+class _Solution:
+    """Outcome of :func:`_solve` (the fields of scipy's ``OptimizeResult`` the fit uses)."""
+
+    status: int
+    message: str
+    nfev: int
+
+
 def _solve(model: _Compliance, th0: np.ndarray, free: np.ndarray, lo: np.ndarray,
-           hi: np.ndarray, max_nfev: int) -> tuple[np.ndarray, Any]:
-    """Bounded least squares (trust-region reflective) over the ``free`` entries of theta."""
+           hi: np.ndarray, max_nfev: int) -> tuple[np.ndarray, _Solution]:
+    """Bounded Levenberg-Marquardt over the ``free`` entries of theta.
 
-    def full(x: np.ndarray) -> np.ndarray:
-        th = th0.copy()
-        th[free] = x
-        return th
+    Each iteration costs one model evaluation (residuals and exact Jacobian together) and works
+    on the normal equations only (``J^T J``, ``J^T r``: 7 x 7), with Marquardt's diagonal
+    scaling; bounds by projection with an active set: a parameter on a bound whose gradient
+    points outwards is held there (so a limit such as ``u = 0`` is reached exactly). Stops when
+    the relative cost decrease and the scaled step fall below 1e-10 (Marquardt 1963; the
+    projection as in Kanzow, Yamashita & Fukushima, *J. Comput. Appl. Math.* 172 (2004) 375).
+    """
+    idx = np.flatnonzero(free)
+    lo_f, hi_f = lo[idx], hi[idx]
+    x = np.clip(th0[idx], lo_f, hi_f)
+    th = th0.copy()
 
-    x0 = np.clip(th0[free], lo[free], hi[free])
-    sol = least_squares(lambda x: model.residual(full(x)),
-                        x0, jac=lambda x: model.jac_theta(full(x))[:, free],
-                        bounds=(lo[free], hi[free]), method="trf", x_scale="jac",
-                        max_nfev=max_nfev, xtol=1e-10, ftol=1e-10, gtol=1e-10)
-    return full(sol.x), sol
+    def at(xx: np.ndarray) -> np.ndarray:
+        t = th0.copy()
+        t[idx] = xx
+        return t
+
+    th = at(x)
+    r = model.residual(th)
+    cost = float(r @ r)
+    jac = model.jac_theta(th)[:, idx]
+    lam = 1e-3
+    nfev = 1
+    status, message = 0, "the largest number of evaluations was reached"
+    while nfev < max_nfev:
+        g = jac.T @ r
+        a = jac.T @ jac
+        dg = np.maximum(np.diag(a), 1e-300)
+        held = ((x <= lo_f) & (g > 0.0)) | ((x >= hi_f) & (g < 0.0))
+        act = ~held
+        if not np.any(act):
+            status, message = 1, "every parameter is held at a bound"
+            break
+        accepted = False
+        while nfev < max_nfev:
+            aa = a[np.ix_(act, act)] + lam * np.diag(dg[act])
+            step = np.zeros_like(x)
+            try:
+                step[act] = np.linalg.solve(aa, -g[act])
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            xn = np.clip(x + step, lo_f, hi_f)
+            thn = at(xn)
+            rn = model.residual(thn).copy()
+            nfev += 1
+            cn = float(rn @ rn)
+            if cn <= cost:
+                dx = float(np.sqrt(np.sum(((xn - x) ** 2) * dg)))
+                rel = (cost - cn) / max(cost, 1e-300)
+                x, th, r, cost = xn, thn, rn, cn
+                jac = model.jac_theta(th)[:, idx]
+                lam = max(lam / 3.0, 1e-12)
+                accepted = True
+                if rel < 1e-10 or dx < 1e-10 * math.sqrt(max(cost, 1e-300)):
+                    status, message = 2, "converged (relative cost decrease below 1e-10)"
+                break
+            lam *= 4.0
+            if lam > 1e12:
+                break
+        if status or not accepted:
+            if not accepted and lam > 1e12:
+                status, message = 3, "converged (no descent step left)"
+            break
+    model.residual(th)  # leave the model evaluated at the solution
+    return th, _Solution(status, message, nfev)
 
 
 def _substeps(d: _Data, q: np.ndarray) -> int:
@@ -426,7 +493,7 @@ def static_law_table(params: dict[str, float], v_min: float, v_max: float) -> Ta
     else:
         reb = [min(0.7 * a, 0.03 * vmax), min(3.0 * a, 0.1 * vmax), 0.2 * vmax, 0.35 * vmax,
                0.5 * vmax, 0.65 * vmax, 0.8 * vmax, vmax]
-    vel = sorted({round(float(x), 12) for x in comp + reb if x != 0.0})
+    vel = sorted({float(x) for x in comp + reb if x != 0.0})  # (exact: vl is the knee)
     while len(vel) > 14:  # (tiny data ranges can merge points; keep the ends)
         vel.pop(len(vel) // 2)
     forces = [float(law.static_force(x)) for x in vel]
@@ -479,19 +546,20 @@ def _fit_besinger(d: _Data, progress: Callable[[str], None]) -> FitResult:
         law[2] = law[3] = False
     # the rigid limit u = 0: the static law fitted to the force histories (the limit model)
     model.set_nsub(1)
+    model.set_rigid_only(True)
     th_r, s_r = _solve(model, model.theta(static, 0.0, 0.0), law, lo, hi, 50)
+    model.set_rigid_only(False)
     r_r = model.residual(th_r).copy()
     cost_r = float(r_r @ r_r)
     # score test of the rigid limit there: can a series compliance lower the cost significantly?
-    model.set_u_column(True)
     cols = law.copy()
     cols[5] = True
     j_r = model.jac_theta(th_r)[:, cols]
-    model.set_u_column(False)
     kappa_r = autocorrelation_factor(r_r, d.slices())
     rigid, score = score_test(j_r, r_r, int(np.flatnonzero(cols).tolist().index(5)),
                               kappa=kappa_r)
     if rigid:
+        model.set_rigid_only(True)
         progress(f"score test: the data do not need a series spring (statistic {score:.3g} <= "
                  f"{CHI2_1_99:.3g}); the rigid limit is the fit")
         return _besinger_result(model, d, th_r, law, r_r, s_r, "rigid", warn, static, knee,
@@ -519,6 +587,7 @@ def _fit_besinger(d: _Data, progress: Callable[[str], None]) -> FitResult:
     if limit_test(cost, cost_r, m, int(free.sum()), kappa):
         progress("likelihood ratio: the data do not need the series spring (limit model)")
         model.set_nsub(1)
+        model.set_rigid_only(True)
         return _besinger_result(model, d, th_r, law, r_r, s_r, "rigid", warn, static, knee,
                                 lo, hi)
     limit = None
@@ -581,6 +650,7 @@ def _besinger_result(model: _Compliance, d: _Data, th: np.ndarray, free: np.ndar
                        success=success, message=str(sol.message), warnings=warn,
                        identifiability=ident)
     result.extra["stages"] = {"static": static, "evaluations": int(model.nfev),
+                              "static_evaluations": int(model.nfev_static),
                               "substeps": int(d.nsub)}
     result.extra["limit"] = {"rigid": "static law (rigid series spring, k1 = inf)",
                              "linear": "linear series spring (k2 = 0)"}.get(limit or "")

@@ -49,11 +49,15 @@ def simulate_damper(damper: object, t: np.ndarray, x: np.ndarray, v: np.ndarray,
     ``method``: ``"rk4"`` (the engine's kernel, steps <= tau/4), ``"implicit"`` (Besinger only,
     L-stable SDIRK2, steps <= tau, at most 16
     per sample) or ``"auto"``. ``s0``: initial internal state (default: the
-    quasi-static state at ``v[0]``).
+    quasi-static state at ``v[0]``). A model that is not a force element but brings its own
+    ``simulate(t, x, v)`` (the truth models of :mod:`truckdyn.rig.truth`) is driven by it.
     """
     t = np.ascontiguousarray(t, dtype=float)
     x = np.ascontiguousarray(x, dtype=float)
     v = np.ascontiguousarray(v, dtype=float)
+    own = getattr(damper, "simulate", None)
+    if callable(own):
+        return np.asarray(own(t, x, v), dtype=float)
     ns = int(damper.n_states)  # type: ignore[attr-defined]
     if ns == 0:
         f, _ = drive_element(damper, t, x, v)  # type: ignore[arg-type]
