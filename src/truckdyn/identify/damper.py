@@ -10,22 +10,39 @@ model (:class:`~truckdyn.components.dampers.BesingerDamper`):
    rebound speeds) is searched with a non-negative linear least-squares fit at each node
    (variable projection), then refined by bounded nonlinear least squares. No starting value is
    fixed in advance: all come from the data.
-2. **Stiffness parameters** ``k1, k2`` from the force histories through the dynamic model (the
-   series spring), damping held. The starting ``k1`` comes from the loops: regressing the force
-   on displacement and velocity, ``F ~ a x + b v``, gives for a spring ``k`` in series with a
-   damper ``c`` the lag ratio ``r = a/(omega b) = omega c/k`` and ``k = a (1 + r^2)/r^2``
-   (a memoryless damper gives ``a = 0`` over whole cycles).
-3. **Joint refinement** of all seven parameters on the force histories.
+2. **The rigid limit** ``k1 -> inf`` (the static law alone, the simpler model) fitted to the force
+   histories, then a **score test** there: can a series compliance lower the cost by more than
+   the ``chi^2_1`` 99 % quantile of the residual variance? If not, the fit ends at the limit.
+3. **Series spring** (compliance and stiffening, law held), from the loops' lag: regressing the
+   force on displacement and velocity, ``F ~ a x + b v``, gives for a spring ``k`` in series
+   with a damper ``c`` the lag ratio ``r = a/(omega b) = omega c/k`` and
+   ``k = a (1 + r^2)/r^2`` (a memoryless damper gives ``a = 0`` over whole cycles).
+4. **Joint refinement** of all seven parameters, then the **likelihood-ratio tests** of the
+   limits: the rigid spring (against the fit of step 2) and the linear spring ``k2 = 0``; a
+   limit consistent with the data is taken (:func:`~.identifiability.limit_test`).
 
-Each test's residuals are divided by its force range, so the objective is the sum of the
-squared per-test NRMSE and every test counts. Parameters are searched as logarithms (positive)
-with ``Ce/Cc`` bounded so the damper law stays monotone, and ``k2 >= 0``. The model is simulated
-with the L-stable implicit driver of :mod:`truckdyn.components.dampers`, started for each sine
-test from the state one period later (the periodic steady state) and for other tests from the
-quasi-static state. Standard errors: ``sqrt(diag(s^2 (J^T J)^-1))`` with the Jacobian mapped
-to SI parameters. ``"bilinear"`` (``Cc, Ce``) and ``"linear"`` (``c``) are linear least-squares
-fits of the force-velocity points with the same weights; for ``"besinger"`` they are also
-reported beside it (``result.extra["baselines"]``).
+The dynamic fit works in the compliance form of :mod:`.besinger_sensitivity`,
+``theta = (ln Cc, ln(Ce/Cc), ln Cb, ln vlim, alpha/v_max, u k_ref, rho)`` with ``u = 1/k1`` and
+``rho = k2 (u F_ref)^2 / k1``, so the limits are finite points (``u = 0``, ``rho = 0``) on the
+bounds (from the data: ``vlim`` in ``[0.05, 2] v_max``, ``alpha`` in ``[1e-4, 2] v_max``,
+``u k_ref <= 20``, ``rho <= 10``; ``Ce/Cc`` keeps the law monotone), with the exact Jacobian of
+the discrete SDIRK histories and a bounded Levenberg-Marquardt on the normal equations
+(:func:`_solve`). Each test's residuals are divided by its force range, so the objective is the
+sum of the squared per-test NRMSE and every test counts; sine tests start in their periodic
+steady state (one period run first), other tests quasi-static.
+
+**Identifiability** (:mod:`.identifiability`, in ``result.identifiability``, the CLI table and
+the JSON): standard errors from the Jacobian with the residual variance inflated by the
+residuals' autocorrelation time (model-form error makes residuals smooth), correlations, and
+the limits: ``k1`` "data consistent with a rigid series spring", ``k2`` "a linear series spring",
+``alpha`` "the bilinear law". ``result.stderr`` holds these standard errors (SI, ``k1`` and
+``k2`` by the delta method from the compliance form). At the rigid limit ``k1 = inf``, ``k2 = 0``
+and ``result.model`` is the fitted static law as a :class:`TableDamper` (memoryless; the
+rigid Besinger element does not exist), which ``to_toml`` writes.
+
+``"bilinear"`` (``Cc, Ce``) and ``"linear"`` (``c``) are linear least-squares fits of the
+force-velocity points with the same weights; for ``"besinger"`` they are also reported beside
+it (``result.extra["baselines"]``).
 """
 
 from __future__ import annotations

@@ -6,10 +6,10 @@ are not force elements of the vehicle engine).
 
 :class:`HydraulicDamper`: a valve-level monotube damper after the physical models of Lang (1977,
 *A study of the characteristics of automotive hydraulic dampers at high stroking frequencies*,
-PhD thesis, University of Michigan), Duym (2000, *Vehicle System Dynamics* 33, 261-285) and
-Talbott & Starkey (2002, SAE 2002-01-3337); see Dixon, *The Shock Absorber Handbook*, 2nd ed.,
-Wiley 2007, ch. 5-7. Gauge pressures, SI, ``x`` extension from mid-stroke, ``v = dx/dt``,
-force tension positive. Piston area ``A_p``, rod area ``A_r``, annulus ``A_a = A_p - A_r``.
+PhD thesis, University of Michigan) and Duym (2000, *Vehicle System Dynamics* 33, 261-285); see
+Dixon, *The Shock Absorber Handbook*, 2nd ed., Wiley 2007 (fluid mechanics, valves, gas force).
+Gauge pressures, SI, ``x`` extension from mid-stroke, ``v = dx/dt``, force tension positive.
+Piston area ``A_p``, rod area ``A_r``, annulus ``A_a = A_p - A_r``.
 
 * Gas chamber behind a massless floating piston (the compression chamber's pressure), polytropic:
   ``p_c(x) = (p_g0 + p_atm) (V_g0 / (V_g0 + A_r x))^n - p_atm``.
