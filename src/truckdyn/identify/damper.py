@@ -390,7 +390,7 @@ def _solve(model: _Compliance, th0: np.ndarray, free: np.ndarray, lo: np.ndarray
     on the normal equations only (``J^T J``, ``J^T r``: 7 x 7), with Marquardt's diagonal
     scaling; bounds by projection with an active set: a parameter on a bound whose gradient
     points outwards is held there (so a limit such as ``u = 0`` is reached exactly). Stops when
-    the relative cost decrease and the scaled step fall below 1e-10 (Marquardt 1963; the
+    the relative cost decrease falls below 1e-9 or the scaled step below 1e-10 (Marquardt 1963; the
     projection as in Kanzow, Yamashita & Fukushima, *J. Comput. Appl. Math.* 172 (2004) 375).
     """
     idx = np.flatnonzero(free)
@@ -440,8 +440,8 @@ def _solve(model: _Compliance, th0: np.ndarray, free: np.ndarray, lo: np.ndarray
                 jac = model.jac_theta(th)[:, idx]
                 lam = max(lam / 3.0, 1e-12)
                 accepted = True
-                if rel < 1e-10 or dx < 1e-10 * math.sqrt(max(cost, 1e-300)):
-                    status, message = 2, "converged (relative cost decrease below 1e-10)"
+                if rel < 1e-9 or dx < 1e-10 * math.sqrt(max(cost, 1e-300)):
+                    status, message = 2, "converged (relative cost decrease below 1e-9)"
                 break
             lam *= 4.0
             if lam > 1e12:
@@ -529,13 +529,12 @@ def _assess(model: _Compliance, th: np.ndarray, free: np.ndarray, r: np.ndarray,
     si = model.si(th)
     cov = covariance(jq, r, ident.kappa)
     g = model.si_gradient(th)[np.ix_(free, free)]
-    with np.errstate(invalid="ignore"):
-        cov_si = g @ cov @ g.T
     for i, n in enumerate(names):
         f = ident.flags[n]
         f.value = si[n]
-        var = cov_si[i, i]
-        f.stderr = float(math.sqrt(var)) if math.isfinite(var) and var >= 0.0 else math.inf
+        nz = np.flatnonzero(g[i])  # (only the entries involved: 0 * inf elsewhere is not 0)
+        var = float(g[i, nz] @ cov[np.ix_(nz, nz)] @ g[i, nz])
+        f.stderr = math.sqrt(var) if math.isfinite(var) and var >= 0.0 else math.inf
     for n in fixed_at_limit:
         ident.flags[n].value = si[n]
     ident.notes.append("k1 and k2 are tested in the compliance form u = 1/k1, "
@@ -564,7 +563,7 @@ def _fit_besinger(d: _Data, progress: Callable[[str], None]) -> FitResult:
     # the rigid limit u = 0: the static law fitted to the force histories (the limit model)
     model.set_nsub(1)
     model.set_rigid_only(True)
-    th_r, s_r = _solve(model, model.theta(static, 0.0, 0.0), law, lo, hi, 50)
+    th_r, s_r = _solve(model, model.theta(static, 0.0, 0.0), law, lo, hi, 200)  # (cheap)
     model.set_rigid_only(False)
     r_r = model.residual(th_r).copy()
     cost_r = float(r_r @ r_r)
@@ -682,34 +681,35 @@ def _besinger_result(model: _Compliance, d: _Data, th: np.ndarray, free: np.ndar
 
 
 def _fit_linear_ls(d: _Data, cols: np.ndarray, names: tuple[str, ...]
-                   ) -> tuple[dict[str, float], dict[str, float], np.ndarray]:
+                   ) -> tuple[dict[str, float], dict[str, float], np.ndarray, Identifiability]:
     a = cols * d.w[:, None]
     b = d.f * d.w
     coef, *_ = np.linalg.lstsq(a, b, rcond=None)
     r = a @ coef - b
     se = stderr_from_jacobian(a, r, len(names))
+    ident = assess(a, r, list(names), coef, segments=d.slices())
     return (dict(zip(names, map(float, coef), strict=True)),
-            dict(zip(names, map(float, se), strict=True)), cols @ coef)
+            dict(zip(names, map(float, se), strict=True)), cols @ coef, ident)
 
 
 def _fit_memoryless(d: _Data, model: str) -> FitResult:
     warn: list[str] = []
     if model == "linear":
-        params, stderr, pred = _fit_linear_ls(d, d.v[:, None], ("c",))
+        params, stderr, pred, ident = _fit_linear_ls(d, d.v[:, None], ("c",))
         if params["c"] <= 0.0:
             raise InputError("linear fit: the force does not increase with velocity (c <= 0); "
                              "check the sign convention (force tension-positive)")
         element: Any = LinearDamper(**params)
     else:
         cols = np.column_stack([np.minimum(d.v, 0.0), np.maximum(d.v, 0.0)])
-        params, stderr, pred = _fit_linear_ls(d, cols, ("Cc", "Ce"))
+        params, stderr, pred, ident = _fit_linear_ls(d, cols, ("Cc", "Ce"))
         if params["Cc"] <= 0.0 or params["Ce"] <= 0.0:
             raise InputError(f"bilinear fit: non-positive damping (Cc = {params['Cc']:.4g}, "
                              f"Ce = {params['Ce']:.4g}); check the sign convention")
         element = BilinearDamper(**params)
     return FitResult(model_name=model, params=params, stderr=stderr, nrmse=nrmse(d.f, pred),
                      tests=_test_table(d, pred), model=element, success=True,
-                     message="linear least squares", warnings=warn)
+                     message="linear least squares", warnings=warn, identifiability=ident)
 
 
 def fit_damper(data: DamperTestData | str | os.PathLike[str] | list[DamperTest],

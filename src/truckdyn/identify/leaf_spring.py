@@ -395,9 +395,12 @@ def _fit_linear(tests: list[LeafSpringTest]) -> FitResult:
         ok, message = False, f"fitted stiffness is not positive ({k:g} N/m)"
     per_test = [{"name": labels[i], "n": len(t), "nrmse": nrmse(t.force, k * t.deflection)}
                 for i, t in enumerate(tests)]
+    sizes = np.cumsum([0] + [len(t) for t in tests])
+    ident = assess(d[:, None], resid, ["k"], [k],
+                   segments=[slice(int(a), int(b)) for a, b in itertools.pairwise(sizes)])
     return FitResult(model_name="linear", params={"k": k}, stderr={"k": float(se[0])},
                      nrmse=nrmse(p, pred), tests=per_test, model=model, success=ok,
-                     message=message,
+                     message=message, identifiability=ident,
                      warnings=["a linear spring has no hysteresis: the loop area is not "
                                "represented"],
                      extra={"n_samples": int(d.size),
