@@ -125,7 +125,7 @@ def records():
 def _predict(d, fref, q, want=True):
     f = np.empty(d.t.size)
     j = np.empty((d.t.size, bs.NQ))
-    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, f, j, want)
+    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, f, j, want, d.f_start)
     return f, j
 
 
@@ -174,3 +174,33 @@ def test_rigid_limit_is_the_static_law_with_a_first_order_compliance_derivative(
         errs.append(np.max(np.abs(fd - j0[:, 5])) / np.max(np.abs(fd)))
     assert errs[1] < 0.2 * errs[0] and errs[1] < 0.05
     assert np.all(j0[:, 6] == 0.0)  # the stiffening has no effect on a rigid spring
+
+
+def test_random_test_starts_from_the_measured_force() -> None:
+    """A record that does not start at rest: the series spring carries the measured first force,
+    so the histories follow the rig's (which ran through a fade-in first) from the first sample;
+    the quasi-static start would carry a transient of a few time constants."""
+    from truckdyn.identify.damper import _prepare
+    from truckdyn.rig import random_test
+
+    soft = BesingerDamper(Cc=5e3, Ce=2.4e4, Cb=6e3, vlim=0.15, alpha=0.03, k1=3e5, k2=1e9)
+    d = _prepare(random_test(soft, duration=4.0, seed=2))
+    d.nsub = 16
+    fref = float(np.max(np.abs(d.f)))
+    u = 1.0 / soft.k1
+    q = np.array([soft.Cc, soft.Ce, soft.Cb, soft.vlim, soft.alpha, u,
+                  soft.k2 * (u * fref) ** 2 / soft.k1])
+    f, jac = _predict(d, fref, q)
+    assert np.max(np.abs(f - d.f)) < 1e-4 * np.ptp(d.f)
+    quasi = d.f_start.copy()
+    quasi[:] = np.nan
+    fq = np.empty_like(f)
+    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, fq, jac.copy(), False, quasi)
+    assert np.max(np.abs(fq - d.f)) > 1e-2 * np.ptp(d.f)
+    for k in (0, 4, 5, 6):  # the sensitivities of this start too (rho's effect is small:
+        h = 1e-4 * abs(q[k])  # a larger step keeps the differences above round-off)
+        qp, qm = q.copy(), q.copy()
+        qp[k] += h
+        qm[k] -= h
+        fd = (_predict(d, fref, qp, False)[0] - _predict(d, fref, qm, False)[0]) / (2 * h)
+        assert np.max(np.abs(fd - jac[:, k])) < 1e-6 * np.max(np.abs(fd)), k

@@ -261,12 +261,15 @@ def _run(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, a: int, b: in
 @njit(cache=True)
 def predict_all(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, offsets: np.ndarray,
                 nwarm: np.ndarray, nsub: int, f_out: np.ndarray, j_out: np.ndarray,
-                want: bool) -> None:
+                want: bool, f_start: np.ndarray) -> None:
     """Force histories (and dF/dq if ``want``) of all tests.
 
-    Each test starts quasi-static at its first sample (``F = Fc(v_0)``); a sine test with
-    ``nwarm > 1`` is first run over one period (``nwarm`` samples) and restarted from the state
-    reached, so that the record is fitted in its periodic steady state.
+    A sine test with ``nwarm > 1`` starts quasi-static (``F = Fc(v_0)``), is run over one period
+    (``nwarm`` samples) and restarted from the state reached, so that the record is fitted in
+    its periodic steady state. Any other test starts with its series spring carrying the force
+    ``f_start[i]`` (the measured first force: the state the record starts in, whatever the
+    damper did before), or quasi-static where ``f_start[i]`` is NaN; at the rigid limit the
+    force is ``Fc(v)`` from the first sample on.
     """
     dfc = np.empty(5)
     dy0 = np.zeros(NQ)
@@ -276,13 +279,27 @@ def predict_all(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, offset
     for i in range(offsets.shape[0] - 1):
         a = offsets[i]
         b = offsets[i + 1]
+        nw = nwarm[i]
+        fs = f_start[i]
+        if nw <= 1 and q[5] > 0.0 and math.isfinite(fs):
+            # the spring carries the measured force: y0 = u F_ref z, z (1 + rho z^2) = fs/F_ref
+            z = _zhat(q[6], fs / fref)
+            y0 = q[5] * fref * z
+            f0 = fs
+            for k in range(NQ):
+                dy0[k] = 0.0
+                j0[k] = 0.0
+            if want:
+                dy0[5] = fref * z
+                dy0[6] = -q[5] * fref * z * z * z / (1.0 + 3.0 * q[6] * z * z)
+            _run(q, fref, t, v, a, b, y0, dy0, nsub, f_out, j_out, want, f0, j0, dy1, j1)
+            continue
         y0 = _initial(q, fref, v[a], dy0, dfc, want)
         f0, _s = _fc(q, v[a], dfc)
         for k in range(5):
             j0[k] = dfc[k]
         j0[5] = 0.0
         j0[6] = 0.0
-        nw = nwarm[i]
         if nw > 1:
             y0, f0 = _run(q, fref, t, v, a, a + nw + 1, y0, dy0, nsub, f_out, j_out, want,
                           f0, j0, dy1, j1)

@@ -96,7 +96,8 @@ class _Data:
     f: np.ndarray
     w: np.ndarray          # per-sample residual weight 1/range of the test's force
     offsets: np.ndarray    # start index of each test (and the end)
-    nwarm: np.ndarray      # samples of one period (0: start quasi-static)
+    nwarm: np.ndarray      # samples of one period (0: start from the measured first force)
+    f_start: np.ndarray    # measured first force of tests without warm-up (NaN: warm-up)
     nsub: int = 1
 
     def slices(self) -> list[slice]:
@@ -115,8 +116,10 @@ def _prepare(data: DamperTestData) -> _Data:
     cat = {k: np.ascontiguousarray(np.concatenate([getattr(t, k) for t in tests]))
            for k in ("time", "velocity", "displacement", "force")}
     w = np.concatenate([np.full(t.n, 1.0 / max(float(np.ptp(t.force)), 1e-12)) for t in tests])
+    f_start = np.array([float(t.force[0]) if nwarm[i] <= 1 else math.nan
+                        for i, t in enumerate(tests)])
     return _Data(tests, cat["time"], cat["velocity"], cat["displacement"], cat["force"], w,
-                 offsets, nwarm)
+                 offsets, nwarm, f_start)
 
 
 def _as_data(data: DamperTestData | str | os.PathLike[str] | list[DamperTest]
@@ -329,7 +332,7 @@ class _Compliance:
             self.nfev_static += 1
         else:
             bsens.predict_all(q, self.fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, self.f,
-                              self.jq, True)
+                              self.jq, True, d.f_start)
             self.nfev += 1
         self._at = th.copy()
 
@@ -454,15 +457,29 @@ def _solve(model: _Compliance, th0: np.ndarray, free: np.ndarray, lo: np.ndarray
     return th, _Solution(status, message, nfev)
 
 
-def _substeps(d: _Data, q: np.ndarray) -> int:
-    """Substeps per sample so that a step is at most the series-spring time constant
-    ``u Fc'_min`` (1 for a rigid spring; the SDIRK is L-stable, so this is for accuracy)."""
-    cmin = min(q[0], q[1], q[2])
-    tau = q[5] * cmin
-    dt = float(np.max(np.diff(d.t)[np.diff(d.t) > 0]))
-    if tau <= 0.0:
+def _substeps(model: _Compliance, th: np.ndarray, tol: float = 1e-4) -> int:
+    """Substeps per sample interval, by step doubling at ``th``: the smallest ``n`` (1, 2, 4,
+    ..., 16) whose histories differ from those with ``2 n`` by less than ``tol`` RMS in the
+    fit's residual units (NRMSE per test). The SDIRK is L-stable, so this is for accuracy only;
+    1 for a rigid spring."""
+    d = model.d
+    q = model.q(th)
+    if q[5] <= 0.0:
         return 1
-    return int(min(max(1, math.ceil(dt / tau)), _MAX_NSUB))
+    f1 = np.empty(d.t.size)
+    f2 = np.empty(d.t.size)
+    jtmp = np.empty((1, bsens.NQ))
+    n = 1
+    bsens.predict_all(q, model.fref, d.t, d.v, d.offsets, d.nwarm, n, f1, jtmp, False,
+                      d.f_start)
+    while n < _MAX_NSUB:
+        bsens.predict_all(q, model.fref, d.t, d.v, d.offsets, d.nwarm, 2 * n, f2, jtmp, False,
+                          d.f_start)
+        if float(np.sqrt(np.mean(((f1 - f2) * d.w) ** 2))) < tol:
+            break
+        n *= 2
+        f1, f2 = f2, f1
+    return n
 
 
 def _omega_ref(d: _Data) -> float:
@@ -586,13 +603,13 @@ def _fit_besinger(d: _Data, progress: Callable[[str], None]) -> FitResult:
     progress(f"stage 2/3: series spring from the loops (start k1 = {kref / s0:.3g} N/m)")
     th0 = th_r.copy()
     th0[5] = s0
-    model.set_nsub(_substeps(d, model.q(th0)))
+    model.set_nsub(_substeps(model, th0))
     stiff = np.zeros(n, dtype=bool)
     stiff[5:] = True
     th1, _ = _solve(model, th0, stiff, lo, hi, 40)
     # stage 3: all parameters
     progress("stage 3/3: joint refinement of all seven parameters (compliance form)")
-    model.set_nsub(_substeps(d, model.q(th1)))
+    model.set_nsub(_substeps(model, th1))
     free = law | stiff
     th, s3 = _solve(model, th1, free, lo, hi, 100)
     r = model.residual(th).copy()

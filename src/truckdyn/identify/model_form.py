@@ -17,8 +17,9 @@ over the range of the measured force, as :func:`truckdyn.identify.result.nrmse`)
 fit fell back to and the parameters the data did not determine. The model to use is the one
 with the lowest validation error (:meth:`ModelFormReport.best`); a richer model whose validation
 error is not lower than a simpler one's has no support in the data. Validation runs start as
-the fits do: sine tests in their periodic steady state (one period run first), the others
-quasi-static (dampers) or at the measured first load (leaf springs).
+the fits do: sine tests in their periodic steady state (one period run first), the others from
+the measured first force (the Besinger series spring carrying it; leaf springs at the measured
+first load).
 """
 
 from __future__ import annotations
@@ -93,6 +94,7 @@ def _row(model: str, res: FitResult, fit_on: str, validate_on: str, err: float) 
 
 
 def _predict_damper(element: object, test: DamperTest) -> np.ndarray:
+    from truckdyn.components.dampers import BesingerDamper
     from truckdyn.rig.damper import simulate_damper
 
     t, x, v = test.time, test.displacement, test.velocity
@@ -103,6 +105,9 @@ def _predict_damper(element: object, test: DamperTest) -> np.ndarray:
         x2 = np.concatenate([x[:nw], x])
         v2 = np.concatenate([v[:nw], v])
         return simulate_damper(element, t2, x2, v2)[nw:]
+    if isinstance(element, BesingerDamper):  # the spring carries the measured first force
+        s0 = np.array([element.spring_deflection(float(test.force[0]))])
+        return simulate_damper(element, t, x, v, s0=s0)
     return simulate_damper(element, t, x, v)
 
 
