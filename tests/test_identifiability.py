@@ -113,7 +113,8 @@ TRUE = BesingerDamper(Cc=5e3, Ce=2.4e4, Cb=6e3, vlim=0.15, alpha=0.03, k1=1e6, k
 def records():
     from truckdyn.identify.damper import _prepare
 
-    d = _prepare(sine_matrix_test(TRUE, [1.0, 2.5], [0.01, 0.02], cycles=2))
+    # 1.5 Hz: a period of 333 1/3 samples, the warm-up ends between two samples
+    d = _prepare(sine_matrix_test(TRUE, [1.0, 1.5], [0.01, 0.02], cycles=2))
     d.nsub = 2
     fref = float(np.max(np.abs(d.f)))
     u = 1.0 / TRUE.k1
@@ -125,13 +126,15 @@ def records():
 def _predict(d, fref, q, want=True):
     f = np.empty(d.t.size)
     j = np.empty((d.t.size, bs.NQ))
-    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, f, j, want, d.f_start)
+    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, f, j, want, d.f_start,
+                   d.period)
     return f, j
 
 
 def test_compliance_histories_match_the_component_driver(records) -> None:
     d, fref, q = records
     f, _ = _predict(d, fref, q)
+    assert np.sqrt(np.mean((f - d.f) ** 2)) < 1e-5 * np.ptp(d.f)  # the rig's settled records
     row = TRUE.packed()
     for i in range(len(d.tests)):
         a, b = int(d.offsets[i]), int(d.offsets[i + 1])
@@ -139,10 +142,12 @@ def test_compliance_histories_match_the_component_driver(records) -> None:
         y = np.empty(b - a)
         y0 = TRUE.spring_deflection(float(TRUE.static_force(d.v[a])))
         nw = int(d.nwarm[i])
-        if nw > 1:
-            besinger_drive_implicit(row, d.t[a:a + nw + 1], d.v[a:a + nw + 1], y0, d.nsub,
-                                    ref[:nw + 1], y[:nw + 1])
-            y0 = y[nw]
+        if nw > 1:  # one period exactly: the samples before t0 + T, then t0 + T itself
+            tw = np.append(d.t[a:a + nw], d.t[a] + d.period[i])
+            vw = np.append(d.v[a:a + nw], d.v[a])
+            fw, yw = np.empty(tw.size), np.empty(tw.size)
+            besinger_drive_implicit(row, tw, vw, y0, d.nsub, fw, yw)
+            y0 = yw[-1]
         besinger_drive_implicit(row, d.t[a:b], d.v[a:b], y0, d.nsub, ref, y)
         np.testing.assert_allclose(f[a + 1:b], ref[1:], atol=1e-9 * np.ptp(ref))
 
@@ -195,7 +200,8 @@ def test_random_test_starts_from_the_measured_force() -> None:
     quasi = d.f_start.copy()
     quasi[:] = np.nan
     fq = np.empty_like(f)
-    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, fq, jac.copy(), False, quasi)
+    bs.predict_all(q, fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, fq, jac.copy(), False, quasi,
+                   d.period)
     assert np.max(np.abs(fq - d.f)) > 1e-2 * np.ptp(d.f)
     for k in (0, 4, 5, 6):  # the sensitivities of this start too (rho's effect is small:
         h = 1e-4 * abs(q[k])  # a larger step keeps the differences above round-off)

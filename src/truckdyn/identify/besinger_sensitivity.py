@@ -209,13 +209,44 @@ def _initial(q: np.ndarray, fref: float, v0: float, dy: np.ndarray, dfc: np.ndar
 
 
 @njit(cache=True)
+def _interval(q: np.ndarray, fref: float, y: float, w: float, dy: np.ndarray, h_total: float,
+              v0: float, v1: float, nsub: int, want: bool, da: np.ndarray, dw1: np.ndarray,
+              dw2: np.ndarray, dfo: np.ndarray, dfc: np.ndarray) -> tuple[float, float, float]:
+    """``nsub`` SDIRK steps over one interval of length ``h_total`` with the piston speed
+    linear from ``v0`` to ``v1``; returns ``(y, w, F)`` at its end, ``dy`` updated in place and
+    dF/dq in ``dfo``."""
+    g = _GAMMA
+    h = h_total / nsub
+    dv = (v1 - v0) / nsub
+    hg = h * g
+    f = 0.0
+    for m in range(nsub):
+        va = v0 + m * dv
+        vs1 = va + g * dv
+        w, _f1 = _stage(q, fref, y, hg, vs1, w, dy, dw1, dfo, dfc, want)
+        k1 = vs1 - w
+        ya = y + h * (1.0 - g) * k1
+        if want:
+            for k in range(NQ):
+                da[k] = dy[k] - h * (1.0 - g) * dw1[k]
+        vs2 = va + dv
+        w, f = _stage(q, fref, ya, hg, vs2, w, da, dw2, dfo, dfc, want)
+        y = ya + hg * (vs2 - w)
+        if want:
+            for k in range(NQ):
+                dy[k] = da[k] - hg * dw2[k]
+    return y, w, f
+
+
+@njit(cache=True)
 def _run(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, a: int, b: int, y0: float,
          dy0: np.ndarray, nsub: int, f_out: np.ndarray, j_out: np.ndarray, want: bool,
-         f0: float, j0: np.ndarray, dy_end: np.ndarray, j_end: np.ndarray) -> tuple[float, float]:
+         f0: float, j0: np.ndarray, dy_end: np.ndarray, j_end: np.ndarray, t_end: float,
+         v_end: float) -> tuple[float, float]:
     """Integrate samples ``a..b-1`` from the state ``y0`` (sensitivity ``dy0``) at sample ``a``
-    whose force is ``f0`` (sensitivity ``j0``); returns the last state and force, with their
-    sensitivities in ``dy_end`` and ``j_end``."""
-    g = _GAMMA
+    whose force is ``f0`` (sensitivity ``j0``), and, if ``t_end`` is finite, one more interval
+    to the time ``t_end`` where the speed is ``v_end`` (not stored); returns the last state and
+    force, with their sensitivities in ``dy_end`` and ``j_end``."""
     y = y0
     dy = dy0.copy()
     da = np.empty(NQ)
@@ -229,47 +260,37 @@ def _run(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, a: int, b: in
     if want:
         for k in range(NQ):
             j_out[a, k] = j0[k]
+            dfo[k] = j0[k]
     for i in range(a, b - 1):
-        h = (t[i + 1] - t[i]) / nsub
-        dv = (v[i + 1] - v[i]) / nsub
-        hg = h * g
-        for m in range(nsub):
-            va = v[i] + m * dv
-            v1 = va + g * dv
-            w, _f1 = _stage(q, fref, y, hg, v1, w, dy, dw1, dfo, dfc, want)
-            k1 = v1 - w
-            ya = y + h * (1.0 - g) * k1
-            if want:
-                for k in range(NQ):
-                    da[k] = dy[k] - h * (1.0 - g) * dw1[k]
-            v2 = va + dv
-            w, f = _stage(q, fref, ya, hg, v2, w, da, dw2, dfo, dfc, want)
-            y = ya + hg * (v2 - w)
-            if want:
-                for k in range(NQ):
-                    dy[k] = da[k] - hg * dw2[k]
+        y, w, f = _interval(q, fref, y, w, dy, t[i + 1] - t[i], v[i], v[i + 1], nsub, want,
+                            da, dw1, dw2, dfo, dfc)
         f_out[i + 1] = f
         if want:
             for k in range(NQ):
                 j_out[i + 1, k] = dfo[k]
+    if math.isfinite(t_end) and t_end > t[b - 1]:
+        y, w, f = _interval(q, fref, y, w, dy, t_end - t[b - 1], v[b - 1], v_end, nsub, want,
+                            da, dw1, dw2, dfo, dfc)
     for k in range(NQ):
         dy_end[k] = dy[k]
-        j_end[k] = j_out[b - 1, k] if want else 0.0
+        j_end[k] = dfo[k] if want else 0.0
     return y, f
 
 
 @njit(cache=True)
 def predict_all(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, offsets: np.ndarray,
                 nwarm: np.ndarray, nsub: int, f_out: np.ndarray, j_out: np.ndarray,
-                want: bool, f_start: np.ndarray) -> None:
+                want: bool, f_start: np.ndarray, period: np.ndarray) -> None:
     """Force histories (and dF/dq if ``want``) of all tests.
 
     A sine test with ``nwarm > 1`` starts quasi-static (``F = Fc(v_0)``), is run over one period
-    (``nwarm`` samples) and restarted from the state reached, so that the record is fitted in
-    its periodic steady state. Any other test starts with its series spring carrying the force
-    ``f_start[i]`` (the measured first force: the state the record starts in, whatever the
-    damper did before), or quasi-static where ``f_start[i]`` is NaN; at the rigid limit the
-    force is ``Fc(v)`` from the first sample on.
+    ``period[i]`` (the samples before ``t_0 + period``, ``nwarm`` of them, and a last partial
+    interval to exactly one period, where the speed is ``v_0`` again) and restarted from the
+    state reached, so that the record is fitted in its periodic steady state (also when the
+    period is not a whole number of samples). Any other test starts with its series spring
+    carrying the force ``f_start[i]`` (the measured first force: the state the record starts
+    in, whatever the damper did before), or quasi-static where ``f_start[i]`` is NaN; at the
+    rigid limit the force is ``Fc(v)`` from the first sample on.
     """
     dfc = np.empty(5)
     dy0 = np.zeros(NQ)
@@ -292,7 +313,8 @@ def predict_all(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, offset
             if want:
                 dy0[5] = fref * z
                 dy0[6] = -q[5] * fref * z * z * z / (1.0 + 3.0 * q[6] * z * z)
-            _run(q, fref, t, v, a, b, y0, dy0, nsub, f_out, j_out, want, f0, j0, dy1, j1)
+            _run(q, fref, t, v, a, b, y0, dy0, nsub, f_out, j_out, want, f0, j0, dy1, j1,
+                 math.nan, 0.0)
             continue
         y0 = _initial(q, fref, v[a], dy0, dfc, want)
         f0, _s = _fc(q, v[a], dfc)
@@ -301,12 +323,13 @@ def predict_all(q: np.ndarray, fref: float, t: np.ndarray, v: np.ndarray, offset
         j0[5] = 0.0
         j0[6] = 0.0
         if nw > 1:
-            y0, f0 = _run(q, fref, t, v, a, a + nw + 1, y0, dy0, nsub, f_out, j_out, want,
-                          f0, j0, dy1, j1)
+            y0, f0 = _run(q, fref, t, v, a, a + nw, y0, dy0, nsub, f_out, j_out, want,
+                          f0, j0, dy1, j1, t[a] + period[i], v[a])
             for k in range(NQ):
                 dy0[k] = dy1[k]
                 j0[k] = j1[k]
-        _run(q, fref, t, v, a, b, y0, dy0, nsub, f_out, j_out, want, f0, j0, dy1, j1)
+        _run(q, fref, t, v, a, b, y0, dy0, nsub, f_out, j_out, want, f0, j0, dy1, j1,
+             math.nan, 0.0)
 
 
 @njit(cache=True)

@@ -98,6 +98,7 @@ class _Data:
     offsets: np.ndarray    # start index of each test (and the end)
     nwarm: np.ndarray      # samples of one period (0: start from the measured first force)
     f_start: np.ndarray    # measured first force of tests without warm-up (NaN: warm-up)
+    period: np.ndarray     # period (s) of the warm-up of sine tests (0: none)
     nsub: int = 1
 
     def slices(self) -> list[slice]:
@@ -118,8 +119,9 @@ def _prepare(data: DamperTestData) -> _Data:
     w = np.concatenate([np.full(t.n, 1.0 / max(float(np.ptp(t.force)), 1e-12)) for t in tests])
     f_start = np.array([float(t.force[0]) if nwarm[i] <= 1 else math.nan
                         for i, t in enumerate(tests)])
+    period = np.array([1.0 / t.frequency if nwarm[i] > 1 else 0.0 for i, t in enumerate(tests)])
     return _Data(tests, cat["time"], cat["velocity"], cat["displacement"], cat["force"], w,
-                 offsets, nwarm, f_start)
+                 offsets, nwarm, f_start, period)
 
 
 def _as_data(data: DamperTestData | str | os.PathLike[str] | list[DamperTest]
@@ -332,7 +334,7 @@ class _Compliance:
             self.nfev_static += 1
         else:
             bsens.predict_all(q, self.fref, d.t, d.v, d.offsets, d.nwarm, d.nsub, self.f,
-                              self.jq, True, d.f_start)
+                              self.jq, True, d.f_start, d.period)
             self.nfev += 1
         self._at = th.copy()
 
@@ -471,10 +473,10 @@ def _substeps(model: _Compliance, th: np.ndarray, tol: float = 1e-4) -> int:
     jtmp = np.empty((1, bsens.NQ))
     n = 1
     bsens.predict_all(q, model.fref, d.t, d.v, d.offsets, d.nwarm, n, f1, jtmp, False,
-                      d.f_start)
+                      d.f_start, d.period)
     while n < _MAX_NSUB:
         bsens.predict_all(q, model.fref, d.t, d.v, d.offsets, d.nwarm, 2 * n, f2, jtmp, False,
-                          d.f_start)
+                          d.f_start, d.period)
         if float(np.sqrt(np.mean(((f1 - f2) * d.w) ** 2))) < tol:
             break
         n *= 2

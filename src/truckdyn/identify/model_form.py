@@ -99,9 +99,11 @@ def _predict_damper(element: object, test: DamperTest) -> np.ndarray:
 
     t, x, v = test.time, test.displacement, test.velocity
     if test.is_sine and test.cycles >= 1.5:
-        nw = int(np.searchsorted(t, t[0] + 1.0 / test.frequency))
-        # one period first, then the record: the periodic steady state, as the fit does
-        t2 = np.concatenate([t[:nw], t + (t[nw] - t[0])])
+        period = 1.0 / test.frequency
+        nw = int(np.searchsorted(t, t[0] + period))
+        # one period first (the samples before t0 + T), then the record shifted by exactly one
+        # period: the periodic steady state, as the fit does
+        t2 = np.concatenate([t[:nw], t + period])
         x2 = np.concatenate([x[:nw], x])
         v2 = np.concatenate([v[:nw], v])
         return simulate_damper(element, t2, x2, v2)[nw:]
