@@ -29,7 +29,9 @@ bounds (from the data: ``vlim`` in ``[0.05, 2] v_max``, ``alpha`` in ``[1e-4, 2]
 the discrete SDIRK histories and a bounded Levenberg-Marquardt on the normal equations
 (:func:`_solve`). Each test's residuals are divided by its force range, so the objective is the
 sum of the squared per-test NRMSE and every test counts; sine tests start in their periodic
-steady state (one period run first), other tests quasi-static.
+steady state (exactly one period run first), other tests with the series spring carrying
+the measured first force (the state the record starts in). Substeps per sample interval by
+step doubling (:func:`_substeps`).
 
 **Identifiability** (:mod:`.identifiability`, in ``result.identifiability``, the CLI table and
 the JSON): standard errors from the Jacobian with the residual variance inflated by the

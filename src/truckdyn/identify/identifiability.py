@@ -22,8 +22,10 @@ integrated autocorrelation time of the residuals (:func:`autocorrelation_factor`
 errors stay honest when the residuals are not white: model-form error (a real damper is not a
 Besinger damper) leaves smooth, correlated residuals whose effective number of independent
 samples is ``m / kappa``, not ``m`` (the variance inflation of the mean of a correlated series;
-Priestley, *Spectral Analysis and Time Series*, Academic Press 1981, sec. 5.3; the window of
-Sokal, "Monte Carlo methods in statistical mechanics", 1997, for the sum). The inverse is taken
+Priestley, *Spectral Analysis and Time Series*, Academic Press 1981, ch. 5; the window of
+Sokal, "Monte Carlo methods in statistical mechanics: foundations and new algorithms", 1997, for
+the sum). This inflation is exact for regressors that vary slowly over the residuals'
+correlation time and conservative otherwise. The inverse is taken
 by an SVD of the column-scaled Jacobian (columns span many decades in SI).
 
 :func:`limit_test` is the likelihood-ratio check a fit uses before it falls back to a limit
