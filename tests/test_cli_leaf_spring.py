@@ -152,3 +152,21 @@ def test_fit_with_a_deadband(capsys, tmp_path) -> None:
     assert doc["deadband"][0] == pytest.approx(1.8e-4, rel=0.15)
     for k in FANCHER_PARAMS:
         assert doc["params"][k] == pytest.approx(getattr(DEFAULT_LEAF_SPRING, k), rel=0.05)
+
+
+def test_fit_cross_validate_stepwise_against_sine(capsys, tmp_path) -> None:
+    from truckdyn.rig.leaf_spring import sine_cycles_test, stepwise_test
+
+    step, sine = tmp_path / "stepwise.csv", tmp_path / "sine.csv"
+    stepwise_test(DEFAULT_LEAF_SPRING, noise=0.005, seed=1).write_csv(step)
+    sine_cycles_test(DEFAULT_LEAF_SPRING, noise=0.005, seed=2).write_csv(sine)
+    code, stdout, stderr = run(capsys, "fit", "leaf-spring", str(step), str(sine), "--json",
+                               "--cross-validate")
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    cv = doc["cross_validation"]
+    assert cv["best"] == "fancher" and len(cv["rows"]) == 4
+    assert doc["identifiability"]["parameters"]["k_upper"]["identifiable"] is True
+    code, stdout, _ = run(capsys, "fit", "leaf-spring", str(step), str(sine),
+                          "--cross-validate")
+    assert code == 0 and "model-form check (leaf spring)" in stdout
