@@ -51,13 +51,13 @@ def fit_times(data: dict[str, object]) -> dict[str, dict[str, object]]:
     fit_damper(sine_matrix_test(_demo(), [1.0], [0.01], cycles=1), "besinger")  # compile
     rows = {}
     for name, d in data.items():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = fit_damper(d, "besinger")
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         ident = getattr(res, "identifiability", None)
         flag = ident.flags.get("k1") if ident is not None else None
-        rows[name] = {"time": dt, "k1": float(res.params["k1"]), "nrmse": float(res.nrmse),
-                      "samples": int(sum(t.n for t in d)),
+        rows[name] = {"time": dt, "cpu": cpu, "k1": float(res.params["k1"]),
+                      "nrmse": float(res.nrmse), "samples": int(sum(t.n for t in d)),
                       "k1_identifiable": None if flag is None else
                       ("yes" if flag.identifiable else "no: " + str(flag.reason))}
     return rows
@@ -99,14 +99,15 @@ def main() -> None:
             r = subprocess.run([sys.executable, __file__, "--only", tmp], env=env,
                                capture_output=True, text=True, check=True)
             base = json.loads(r.stdout.strip().splitlines()[-1])
-    print(f"{'data':<10} {'samples':>8} {'fit (s)':>8} {'k1 (N/m)':>10} {'NRMSE':>7} "
-          f"{'baseline (s)':>12} {'base k1':>10}  k1 identifiable")
+    print("times: wall / CPU of this process, s (on a shared machine the CPU time is the fairer)")
+    print(f"{'data':<10} {'samples':>8} {'fit':>12} {'k1 (N/m)':>10} {'NRMSE':>7} "
+          f"{'baseline':>14} {'base k1':>10}  k1 identifiable")
     for name, row in ours.items():
         b = base.get(name, {})
-        bt = f"{b['time']:>12.2f}" if b else f"{'-':>12}"
+        bt = f"{b['time']:>6.2f} /{b['cpu']:>6.2f}" if b else f"{'-':>14}"
         bk = f"{b['k1']:>10.3g}" if b else f"{'-':>10}"
-        print(f"{name:<10} {row['samples']:>8} {row['time']:>8.2f} {row['k1']:>10.3g} "
-              f"{row['nrmse']:>7.2%} {bt} {bk}  {row['k1_identifiable']}")
+        print(f"{name:<10} {row['samples']:>8} {row['time']:>5.2f} /{row['cpu']:>5.2f} "
+              f"{row['k1']:>10.3g} {row['nrmse']:>7.2%} {bt} {bk}  {row['k1_identifiable']}")
 
 
 if __name__ == "__main__":
