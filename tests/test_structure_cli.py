@@ -100,3 +100,28 @@ def test_user_guide_example_is_valid():
     exec(compile(py, "user-guide", "exec"), ns)
     w = ns["run"].displacement[:, ns["bridge"].midspan_stations[0]]
     assert -w.min() > 1e5 * 25**3 / (48 * 3.5e10 * 1.3901)
+
+
+def test_simulate_over_a_bridge_and_its_report(capsys, tmp_path):
+    """``simulate --structure`` (flat road, the crossing by default) saves the structure's
+    response; its metrics are those of the saved run; the report has the structure section."""
+    from truckdyn.solve.export import load_run
+    from truckdyn.solve.summary import run_metrics
+
+    nc = tmp_path / "run.nc"
+    code, out, err = run(capsys, "simulate", "two-axle-planar", "--structure", "bridge-25m",
+                         "--speed", "80 km/h", "--dt", "2 ms", "--out", str(nc), "--json")
+    assert code == 0, err
+    m = json.loads(out)["metrics"]["structure"]
+    ds = load_run(nc)
+    again = run_metrics(ds)["structure"]
+    assert m["daf"] == pytest.approx(again["daf"], rel=1e-12)
+    assert 0.9 < m["daf"] < 2.0
+    # the run ended with the last axle 5 m past the bridge, on a flat road
+    assert ds.attrs["road"].count("flat") and ds["position"].values[-1] > 25.0 + 5.0
+    html = tmp_path / "r.html"
+    code, _out, err = run(capsys, "report", str(nc), "--out", str(html))
+    assert code == 0, err
+    text = html.read_text()
+    assert "<h2>Structures</h2>" in text and "dynamic amplification factor" in text
+    assert text.count("<img") >= 3  # the structure figure and the run plots

@@ -95,6 +95,12 @@ def test_crawling_vehicle_gives_the_static_deflection(tmp_path: Path) -> None:
     # the crawling reference the DAF divides by is the same number
     qs = ds["structure_quasi_static_midspan"].values[:, 0]
     assert -qs.min() == pytest.approx(static, rel=1e-2)
+    # under the tyre: the deflection the wheel rides on peaks at mid-span (a single load on a
+    # simply supported span), and is nothing before and after the bridge
+    wc = ds["structure_deflection_at_contact"].values[:, 0]
+    assert -wc.min() == pytest.approx(static, rel=1e-2)
+    on = (ds["position"].values > 0.0) & (ds["position"].values < L)
+    assert np.all(np.abs(wc[~on]) <= 1e-6 * static)
     m = run_metrics(ds)["structure"]
     assert m["daf"] == pytest.approx(1.0, abs=0.01)
     assert m["max_displacement_m"] == pytest.approx(-w.min(), rel=1e-9)

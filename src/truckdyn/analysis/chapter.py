@@ -91,6 +91,7 @@ _RUN_COLUMNS: dict[str, str | None] = {
     "seat_accel_rms": "m/s^2", "seat_aw": "m/s^2", "seat_vdv": "m/s^1.75",
     "seat_mtvv": "m/s^2", "seat_crest_factor": "", "comfort": None, "comfort_of": None,
     "a8": "m/s^2", "a8_verdict": None, "daily_vdv": "m/s^1.75",
+    "daf": "", "structure_max_displacement": "m",
 }
 _AXLE_COLUMNS: dict[str, str] = {
     "static_load": "N", "dlc": "", "dlsf": "", "dlsf_gaussian": "", "peak": "",
@@ -320,6 +321,9 @@ class RunEvaluation:
             for a, lsc, sd in zip(members, ls.lsc, ls.instantaneous_std, strict=True):
                 r[f"lsc:{a}"] = float(lsc)
                 r[f"share_std:{a}"] = float(sd)
+        if self.structure is not None:
+            r["daf"] = float(self.structure["daf"])
+            r["structure_max_displacement"] = float(self.structure["max_displacement_m"])
         return r
 
 

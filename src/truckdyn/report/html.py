@@ -532,6 +532,60 @@ def run_figures(ds: xr.Dataset, skip: float | None, heading: str = "h2") -> str:
     return h
 
 
+def structure_section(ds: xr.Dataset, ev: RunEvaluation, heading: str = "h2") -> str:
+    """The structures a run crossed: their description, the response metrics (largest
+    deflection, mid-span minima against the crawling vehicle's, DAF) and the plots."""
+    from truckdyn.report.structure_plots import plot_structure_response
+
+    m = ev.structure
+    if m is None:
+        return ""
+    sub = f"{heading[0]}{int(heading[1]) + 1}"
+    h = f"<{heading}>Structures</{heading}>\n"
+    srows = []
+    for st in _json_attr_list(ds, "structures"):
+        f = st.get("frequencies_hz") or []
+        srows.append([st.get("name", ""), st.get("type", ""), st.get("start_m"),
+                      st.get("length_m"), st.get("n_modes"), f[0] if f else float("nan"),
+                      f[-1] if f else float("nan")])
+    h += _table(["structure", "type", "start [m]", "length [m]", "modes", "first mode [Hz]",
+                 "highest mode [Hz]"], srows, numeric_from=2)
+    rows: list[list[Any]] = [
+        ["largest downward deflection (any station)", 1e3 * m["max_displacement_m"], "mm"],
+        ["dynamic amplification factor (mid-span, against the crawling vehicle)", m["daf"], "-"]]
+    spans = [str(s) for s in ds["span"].values] if "span" in ds else []
+    for name, dyn, qs in zip(spans, m["midspan_displacement_min_m"],
+                             m.get("quasi_static_midspan_min_m", []), strict=False):
+        rows.append([f"{_e(name)}: mid-span minimum, run / crawling",
+                     f"{1e3 * dyn:.4g} / {1e3 * qs:.4g}", "mm"])
+    if "max_bending_moment_Nm" in m:
+        rows.append(["largest bending moment magnitude", 1e-3 * m["max_bending_moment_Nm"],
+                     "kN m (plates: per metre)"])
+    if "max_strain" in m:
+        rows.append(["largest strain magnitude (bottom of the top layer)",
+                     1e6 * m["max_strain"], "µm/m"])
+    h += f"<{sub}>Response</{sub}>" + _table(["quantity", "value", "unit"], rows, raw=True)
+    h += ('<p class="note">Deflections upward positive, over the whole record (the crossing is '
+          "the event). DAF: the largest downward mid-span deflection over that of the same "
+          "vehicle crawling at quasi-static speed (its static tyre loads at the same positions; "
+          "1 = no dynamic amplification).</p>")
+    h += figure_html(plot_structure_response(ds),
+                     "Top: mid-span deflection against the first axle's position, the run "
+                     "(solid) and the crawling vehicle (dashed). Middle: the envelope of the "
+                     "deflection along the structure and its shape at the largest deflection. "
+                     "Bottom: the deflection under each tyre.")
+    return h
+
+
+def _json_attr_list(ds: xr.Dataset, key: str) -> list[dict[str, Any]]:
+    raw = ds.attrs.get(key)
+    try:
+        v = json.loads(raw) if isinstance(raw, str) else raw
+    except json.JSONDecodeError:
+        return []
+    return [x for x in v if isinstance(x, dict)] if isinstance(v, list) else []
+
+
 def _run_title(ds: xr.Dataset, ev: RunEvaluation) -> str:
     rc = f"class {ev.road_class}" if ev.road_class else "the road"
     return (f"{ev.vehicle} ({ev.model}, {'laden' if ev.laden else 'unladen'}) on {rc} at "
@@ -543,7 +597,8 @@ def run_report_body(ds: xr.Dataset, ev: RunEvaluation, skip: float | None,
     """The sections of one run (vehicle, road, metrics, verdicts, plots)."""
     hd = f"h{heading}"
     return "\n".join([vehicle_section(ds, hd), road_section(ds, hd), metrics_section(ev, hd),
-                      verdicts_section(ev, hd, ds), run_figures(ds, skip, hd)])
+                      verdicts_section(ev, hd, ds), structure_section(ds, ev, hd),
+                      run_figures(ds, skip, hd)])
 
 
 # ------------------------------------------------------------------ folder / study report
@@ -705,6 +760,9 @@ def speed_plots_section(df: pd.DataFrame) -> str:
                   "fourth-power stress factor per axle"),
                  ([f"travel_rms:{a}" for a in axles], "travel RMS [mm]", 1e3,
                   "RMS suspension travel per axle")]
+        if "daf" in sub and sub["daf"].notna().any():
+            specs.append((["daf"], "DAF", 1.0, "dynamic amplification factor of the structure "
+                          "(mid-span)"))
         shares = [c for c in sub.columns if c.startswith("share_std:") and sub[c].notna().any()]
         if shares:
             specs.append(([shares[0]], "std of share", 1.0,
@@ -878,6 +936,7 @@ def folder_report_body(runs: Sequence[tuple[str, xr.Dataset]], table: pd.DataFra
             parts.append(road_section(ds, "h4"))
             parts.append(metrics_section(ev, "h4"))
             parts.append(verdicts_section(ev, "h4", ds))
+            parts.append(structure_section(ds, ev, "h4"))
             parts.append(run_figures(ds, skip, "h4"))
     return "\n".join(parts)
 

@@ -407,8 +407,17 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         nq, nel, ncn = m.n_dof, len(m.elements), len(m.contacts)
         meta = {"seed": seed, "speed": u, "dt": dt, "output_dt": rec_every * dt,
                 "position": pos_all[i][:: 2 * rec_every]}
-        extra = (_structure_extra(structures, struct_vars, m, pos_all[i][:: 2 * rec_every],
-                                  r.lateral) if structures else None)
+        extra = None
+        if structures:
+            # the deflection under each tyre: the surface it saw minus the profile there
+            xg = np.asarray(run_profile.x, dtype=float)
+            pos_rec = pos_all[i][:: 2 * rec_every][: t.size]
+            w_c = np.empty((t.size, ncn))
+            for k in range(ncn):
+                w_c[:, k] = out.r[:, jc + k] - np.interp(pos_rec + offs_list[i][k], xg,
+                                                         prof_rows[jc + k])
+            extra = _structure_extra(structures, struct_vars, m, pos_all[i][:: 2 * rec_every],
+                                     r.lateral, w_c.astype(out.r.dtype))
         ds = build_dataset(m, profile, t, out.q[:, jq:jq + nq], out.qd[:, jq:jq + nq],
                            out.qdd[:, jq:jq + nq], out.x[:, je:je + nel],
                            out.f[:, je:je + nel], out.r[:, jc:jc + ncn], meta, extra)
@@ -518,7 +527,7 @@ def quasi_static_midspans(structure: Any, model: VehicleModel, position: np.ndar
 
 
 def _structure_extra(structures: Sequence[Any], sv: dict[str, Any], model: VehicleModel,
-                     position: np.ndarray, lateral: float
+                     position: np.ndarray, lateral: float, w_contact: np.ndarray
                      ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """The structures' variables, coordinates and attributes for a vehicle's dataset."""
     units = {"displacement": ("m", "structure deflection at the station, upward positive"),
@@ -535,6 +544,9 @@ def _structure_extra(structures: Sequence[Any], sv: dict[str, Any], model: Vehic
         q = quasi_static_midspans(st, model, position, lateral)
         qs.append(q)
         spans += [f"{st.description.name or 'structure'}:{k}" for k in range(q.shape[1])]
+    data["structure_deflection_at_contact"] = (
+        ("time", "contact"), w_contact, {"units": "m", "long_name": "structure deflection "
+                                         "under the tyre, upward positive (0 on rigid road)"})
     data["structure_quasi_static_midspan"] = (
         ("time", "span"), np.concatenate(qs, axis=1),
         {"units": "m", "long_name": "mid-span deflection under the vehicle's static tyre loads "

@@ -75,7 +75,9 @@ def make_row(sc: dict[str, Any], result: dict[str, Any], parameters: list[str],
     row: dict[str, Any] = {
         "scenario_id": sc["id"], "status": result.get("status", "failed"),
         "error": result.get("error"), "vehicle": sc["vehicle"], "speed_m_s": sc["speed"],
-        "road_class": sc["road_class"], "seed": int(sc["seed"]), "duration_s": sc["duration"]}
+        "road_class": sc["road_class"], "seed": int(sc["seed"]),
+        "duration_s": float(d) if (d := result.get("duration_s", sc["duration"])) is not None
+        else float("nan")}
     for p in parameters:
         row[PARAM_PREFIX + p] = column_value(sc["overrides"][p]) if p in sc["overrides"] else None
     got = result.get("metrics") or {}

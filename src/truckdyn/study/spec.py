@@ -47,6 +47,15 @@ from typing import Any
 from truckdyn.errors import InputError
 from truckdyn.study.paths import canonical_path, check_path, parse_path
 from truckdyn.study.sampling import Distribution, make_distribution, unit_samples
+from truckdyn.study.structures import (
+    FLAT,
+    StructureInfo,
+    check_structure_path,
+    is_structure_path,
+    resolve_structure,
+    run_travel,
+    structure_metric_names,
+)
 from truckdyn.study.vehicles import (
     VehicleInfo,
     build_model,
@@ -65,7 +74,8 @@ AUTO_DT_MAX = 4e-3
 SPECIAL = ("vehicle", "speed", "road_class")
 ROAD_CLASSES = "ABCDEFGH"
 STUDY_KEYS = {"name", "description", "vehicle", "speed", "road_class", "duration", "distance",
-              "dt", "output_dt", "seeds", "metrics", "keep_time_histories", "chunk_size"}
+              "dt", "output_dt", "seeds", "metrics", "keep_time_histories", "chunk_size",
+              "structure", "start"}
 ROAD_KEYS = {"length", "dx", "method", "coherence"}
 SAMPLE_KEYS = {"n", "seed", "method", "params"}
 _NUMBER_START = re.compile(r"^\s*[-+]?(\d|\.\d)")
@@ -112,14 +122,19 @@ class StudySpec:
     #: ``study.dt = "auto"``: each scenario takes the largest step up to :attr:`dt` that is
     #: stable for its own vehicle (:func:`truckdyn.solve.stability.stable_step`)
     dt_auto: bool = False
+    #: the bridge or pavement every run crosses (``study.structure``), or None
+    structure: StructureInfo | None = None
 
     # ------------------------------------------------------------------ identity
     def settings(self) -> dict[str, Any]:
         """What decides how every scenario is computed (the study fingerprint covers it)."""
-        return {"format": FORMAT, "name": self.name, "duration": self.duration,
-                "distance": self.distance, "dt": "auto" if self.dt_auto else self.dt,
-                "output_dt": self.output_dt, "road": self.road.as_dict(),
-                "metrics": self.metric_patterns}
+        out = {"format": FORMAT, "name": self.name, "duration": self.duration,
+               "distance": self.distance, "dt": "auto" if self.dt_auto else self.dt,
+               "output_dt": self.output_dt, "road": self.road.as_dict(),
+               "metrics": self.metric_patterns}
+        if self.structure is not None:  # (absent before structures: old fingerprints hold)
+            out["structure"] = {"raw": self.structure.raw, "start": self.structure.start}
+        return out
 
     @property
     def fingerprint(self) -> str:
@@ -156,7 +171,8 @@ class StudySpec:
         return {"vehicles": {k: v.payload() for k, v in self.vehicles.items()},
                 "dt": self.dt, "dt_auto": self.dt_auto, "output_dt": self.output_dt,
                 "road": self.road.as_dict(),
-                "metrics": list(self.metrics), "keep": self.keep_time_histories}
+                "metrics": list(self.metrics), "keep": self.keep_time_histories,
+                "structure": None if self.structure is None else self.structure.payload()}
 
 
 # ---------------------------------------------------------------------------- value helpers
@@ -217,6 +233,8 @@ def _check_syntax(path: str, label: str) -> None:
 
 
 def _special(key: str, v: Any, where: str) -> Any:
+    if key == "road_class" and isinstance(v, str) and v.strip().lower() == FLAT:
+        return FLAT  # a smooth road (checked against study.structure by parse_study)
     if key == "speed":
         u = to_si(v, "m/s", where)
         if not (u > 0 and math.isfinite(u)):
@@ -462,8 +480,11 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
             raise err(f"{key}: not given (set study.{key}, or vary it in [grid] or [samples])")
 
     # ---- run settings
-    if ("duration" in st) == ("distance" in st):
+    if "duration" in st and "distance" in st:
         raise err("give study.duration or study.distance (one of them)")
+    if "duration" not in st and "distance" not in st and "structure" not in st:
+        raise err("give study.duration or study.distance (one of them; with study.structure "
+                  "neither: a run ends when the last axle has left the structure)")
     duration = _quantity(st["duration"], "s", f"{label}: study.duration") \
         if "duration" in st else None
     distance = _quantity(st["distance"], "m", f"{label}: study.distance") \
@@ -520,13 +541,27 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
         if not isinstance(pats, list) or not pats or any(not isinstance(x, str) for x in pats):
             raise err("study.metrics: a non-empty list of metric names or glob patterns")
 
+    structure = None
+    if "start" in st and "structure" not in st:
+        raise err("study.start: the first axle's start position belongs to a study.structure")
+    if "structure" in st:
+        start = (to_si(st["start"], "m", f"{label}: study.start", finite=True)
+                 if "start" in st else None)
+        structure = resolve_structure(st["structure"], study_dir, start,
+                                      f"{label}: study.structure")
+    flat = ([fixed.get("road_class") == FLAT] + [v == FLAT for k, vals in grid
+                                                   if k == "road_class" for v in vals])
+    if any(flat) and structure is None:
+        raise err("road_class 'flat': a smooth road is for studies over a study.structure; "
+                  "otherwise nothing would move")
     spec = StudySpec(
         name=name.strip(), description=description, path=path, vehicles={}, fixed=fixed,
         grid=grid, sample_keys=sample_keys, sample_rows=sample_rows, seeds=seeds,
         duration=duration, distance=distance, dt=dt, output_dt=output_dt, road=road,
         metric_patterns=list(pats) if pats is not None else None, metrics=[],
         keep_time_histories=keep, chunk_size=chunk, text=text, samples_info=samples_info,
-        dt_auto=dt_auto)
+        dt_auto=dt_auto, structure=structure)
+    _check_structure(spec, label, dists)
     _check_vehicles(spec, label, study_dir, dists)
     return spec
 
@@ -546,13 +581,18 @@ def _check_vehicles(spec: StudySpec, label: str, study_dir: Path | None,
     """Resolve the vehicles, check every path and value on each, resolve the metrics."""
     from truckdyn.solve.stability import check_time_step
 
-    params = spec.parameters
+    params = [p for p in spec.parameters if not is_structure_path(p)]
     catalog: list[str] = []
     extras: list[str] = []
-    grid_values = {k: v for k, v in spec.grid if k not in SPECIAL}
+    grid_values = {k: v for k, v in spec.grid if k not in SPECIAL and not is_structure_path(k)}
     sample_checks = {k: d.median() for k, d in zip(spec.sample_keys, dists, strict=True)
-                     if k not in SPECIAL}
+                     if k not in SPECIAL and not is_structure_path(k)}
     seen: dict[str, str] = {}
+    smodel = None
+    if spec.structure is not None:
+        from truckdyn.study.structures import build_structure_model
+
+        smodel = build_structure_model(spec.structure.payload(), {}, f"{label}: study.structure")
     for src in _vehicle_sources(spec):
         info = resolve_vehicle(src, study_dir)
         if info.digest in seen:
@@ -588,10 +628,13 @@ def _check_vehicles(spec: StudySpec, label: str, study_dir: Path | None,
             except InputError as exc:
                 raise InputError(f"{label}: '{k}' = {v!r} on vehicle '{src}': {exc}") from None
         base, extra = metric_catalog(model)
+        if spec.structure is not None:
+            sb, se = structure_metric_names(smodel)
+            base, extra = base + sb, extra + se
         catalog += [m for m in base if m not in catalog]
         extras += [m for m in extra if m not in extras]
         if spec.road.length is not None:
-            _check_road_length(spec, model, src, label)
+            _check_road_length(spec, model, src, label, smodel)
     if spec.metric_patterns is None:
         spec.metrics = catalog
     else:
@@ -614,11 +657,31 @@ def _check_vehicles(spec: StudySpec, label: str, study_dir: Path | None,
             raise InputError(f"{label}: ride metrics need a finer study.output_dt: {exc}") from None
 
 
-def run_duration(spec: StudySpec, speed: float) -> float:
-    """Duration (s) of a run at ``speed`` (m/s)."""
+def _check_structure(spec: StudySpec, label: str, dists: list[Distribution]) -> None:
+    """Check the structure paths and values of the grid and the samples on the structure."""
+    paths = [p for p in spec.parameters if is_structure_path(p)]
+    if not paths:
+        return
+    if spec.structure is None:
+        raise InputError(f"{label}: '{paths[0]}': a structure parameter needs a study.structure")
+    from truckdyn.study.structures import build_structure_model
+
+    for p in paths:
+        check_structure_path(spec.structure, p, label)
+    checks = [(k, v) for k, vals in spec.grid if is_structure_path(k) for v in vals]
+    checks += [(k, d.median()) for k, d in zip(spec.sample_keys, dists, strict=True)
+               if is_structure_path(k)]
+    for k, v in checks:
+        build_structure_model(spec.structure.payload(), {k: v}, f"{label}: '{k}' = {v!r}")
+
+
+def run_duration(spec: StudySpec, speed: float) -> float | None:
+    """Duration (s) of a run at ``speed`` (m/s); None for a run over the study's structure
+    that ends when the vehicle has crossed it (the worker computes it per vehicle)."""
     if spec.duration is not None:
         return spec.duration
-    assert spec.distance is not None
+    if spec.distance is None:
+        return None
     return spec.distance / speed
 
 
@@ -630,14 +693,17 @@ def road_length(travel: float, offsets: list[float], dx: float) -> float:
     return _length(travel, offsets, dx)
 
 
-def _check_road_length(spec: StudySpec, model: Any, src: str, label: str) -> None:
+def _check_road_length(spec: StudySpec, model: Any, src: str, label: str,
+                       structure: Any = None) -> None:
     speeds = [spec.fixed["speed"]] if "speed" in spec.fixed else []
     speeds += [v for k, vals in spec.grid if k == "speed" for v in vals]
     if "speed" in spec.sample_keys:
         j = spec.sample_keys.index("speed")
         speeds += [row[j] for row in spec.sample_rows]
     offs = [c.offset for c in model.contacts]
-    need = max(road_length(u * run_duration(spec, u), offs, spec.road.dx) for u in speeds)
+    start = spec.structure.start if spec.structure is not None else None
+    need = max(road_length(run_travel(model, u, run_duration(spec, u), structure, start)[1],
+                           offs, spec.road.dx) for u in speeds)
     assert spec.road.length is not None
     if spec.road.length < need:
         raise InputError(f"{label}: road.length = {spec.road.length:g} m is too short for "

@@ -34,6 +34,7 @@ from truckdyn.errors import InputError
 from truckdyn.study.scenarios import PARAM_PREFIX
 from truckdyn.study.spec import ROAD_CLASSES
 from truckdyn.study.store import Store
+from truckdyn.study.structures import FLAT
 
 #: inputs with more distinct values than this are binned in the tables
 MAX_LEVELS = 12
@@ -42,11 +43,14 @@ BINS = 5
 
 _SPECIAL_COLUMNS = {"vehicle": "vehicle", "speed": "speed_m_s", "road_class": "road_class"}
 _UNIT_SUFFIXES = (("_m_s1_75", "m/s^1.75"), ("_rad_s2", "rad/s^2"), ("_m_s2", "m/s^2"),
-                  ("_m_s", "m/s"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
+                  ("_m_s", "m/s"), ("_Nm", "N m"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
+_INDEX = re.compile(r"\[\d+\]$")
 
 
 def metric_unit(name: str) -> str:
-    """The SI unit encoded at the end of a metric or column name (``""``: dimensionless)."""
+    """The SI unit encoded at the end of a metric or column name (``""``: dimensionless); an
+    index of a list metric (``structure.midspan_displacement_min_m[0]``) is not part of it."""
+    name = _INDEX.sub("", name)
     for suf, unit in _UNIT_SUFFIXES:
         if name.endswith(suf):
             return unit
@@ -86,8 +90,9 @@ def numeric_input(values: Any, column: str) -> np.ndarray | None:
     import pandas as pd
 
     s = pd.Series(values)
-    if column == "road_class":
-        return np.array([ROAD_CLASSES.index(str(v)) for v in s], dtype=float)
+    if column == "road_class":  # by roughness: a smooth road (flat) before class A
+        return np.array([-1 if str(v) == FLAT else ROAD_CLASSES.index(str(v)) for v in s],
+                        dtype=float)
     if s.dtype == bool or set(s.dropna().map(type)) <= {bool}:
         return s.astype(float).to_numpy()
     num = pd.to_numeric(s, errors="coerce")

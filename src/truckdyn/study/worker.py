@@ -23,8 +23,10 @@ from truckdyn.study.vehicles import build_model, canonical_json
 
 MODEL_CACHE = 32
 ROAD_CACHE = 8
+STRUCTURE_CACHE = 8
 _MODELS: OrderedDict[str, Any] = OrderedDict()
 _ROADS: OrderedDict[str, Any] = OrderedDict()
+_STRUCTURES: OrderedDict[str, Any] = OrderedDict()
 _WARM = {"done": False}
 
 
@@ -66,15 +68,38 @@ def get_model(settings: dict[str, Any], sc: dict[str, Any]) -> tuple[Any, float]
     return got
 
 
-def get_road(settings: dict[str, Any], sc: dict[str, Any], model: Any) -> Any:
-    """The road of a scenario: its class and seed, long enough for the run (cached)."""
+def get_structure(settings: dict[str, Any], overrides: dict[str, Any]) -> Any:
+    """The reduced structure of a scenario (its description with the ``structure.*``
+    overrides), or None in a study without one (cached: the modes are computed once)."""
+    from truckdyn.study.structures import build_structure_model, structure_key
+
+    payload = settings.get("structure")
+    if payload is None:
+        return None
+    key = structure_key(payload, overrides)
+    got = _lru_get(_STRUCTURES, key)
+    if got is None:
+        got = build_structure_model(payload, overrides)
+        _lru_put(_STRUCTURES, key, got, STRUCTURE_CACHE)
+    return got
+
+
+def get_road(settings: dict[str, Any], sc: dict[str, Any], model: Any,
+             travel: float | None = None, start: float | None = None) -> Any:
+    """The road of a scenario: its class and seed, long enough for the run (cached); with a
+    ``start`` it begins under the rearmost tyre there; None for a smooth road (``flat``)."""
     from truckdyn.road.generate import generate_profile
     from truckdyn.study.spec import road_length
+    from truckdyn.study.structures import FLAT
 
+    if sc["road_class"] == FLAT:
+        return None
     r = settings["road"]
     spatial = model.mode == "spatial"
     offs = [c.offset for c in model.contacts]
-    length = r["length"] or road_length(sc["speed"] * sc["duration"], offs, r["dx"])
+    if travel is None:
+        travel = sc["speed"] * sc["duration"]
+    length = r["length"] or road_length(travel, offs, r["dx"])
     n_tracks = 2 if spatial else 1
     track = float(model.meta.get("track_width", 2.0)) if spatial else None
     key = canonical_json([sc["road_class"], sc["seed"], length, n_tracks, track, r])
@@ -87,6 +112,8 @@ def get_road(settings: dict[str, Any], sc: dict[str, Any], model: Any) -> Any:
                                 method=r["method"], n_tracks=n_tracks, track_width=track,
                                 seed=int(sc["seed"]), **kw)
         _lru_put(_ROADS, key, prof, ROAD_CACHE)
+    if start is not None:
+        prof = prof.shifted(start - (max(offs) - min(offs)))
     return prof
 
 
@@ -102,10 +129,12 @@ def flatten_metrics(ds: Any, wanted: list[str] | None = None) -> dict[str, float
     from truckdyn.study.vehicles import AXLE_METRICS
 
     m = run_metrics(ds)
-    flat = flatten({k: m[k] for k in ("body", "axles", "ride")})
+    flat = flatten({k: m[k] for k in ("body", "axles", "ride", "structure") if k in m})
     if wanted is None:
         return {k: v for k, v in flat.items() if k.startswith("body.") or (
-            k.startswith("axles.") and k.rsplit(".", 1)[1] in AXLE_METRICS)}
+            k.startswith("axles.") and k.rsplit(".", 1)[1] in AXLE_METRICS) or (
+            k.startswith("structure.") and not k.startswith("structure.quasi_static")
+            and not k.startswith("structure.max_b") and not k.startswith("structure.max_s"))}
     want = set(wanted)
     return {k: v for k, v in flat.items() if k in want}
 
@@ -118,9 +147,26 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
     t0 = time.perf_counter()
     out: dict[str, Any] = {"id": sc["id"], "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
-        model, dt = get_model(settings, sc)
+        from truckdyn.study.structures import run_travel, split_overrides
+
+        veh_over, st_over = split_overrides(sc["overrides"])
+        model, dt = get_model(settings, {**sc, "overrides": veh_over})
         out["dt_s"] = dt
-        prof = get_road(settings, sc, model)
+        structure = get_structure(settings, st_over)
+        start, travel = run_travel(model, sc["speed"], sc["duration"], structure,
+                                   (settings.get("structure") or {}).get("start"))
+        prof = get_road(settings, sc, model, travel, start)
+        kw: dict[str, Any] = {}
+        length: dict[str, Any] = {"duration": sc["duration"]}
+        if structure is not None:
+            kw = {"structure": structure, "start": start}
+            if sc["duration"] is None:
+                length = {"distance": travel}
+            if not structure.damping_diagonal:  # RK4 modes: their step limit with the tyres
+                from truckdyn.solve.simulate import _tire_stiffness
+                from truckdyn.structure import check_modes_for_step
+
+                check_modes_for_step([structure], dt, contact_stiffness=_tire_stiffness([model]))
         if settings.get("dt_auto"):
             from truckdyn.solve.auto_step import simulate_auto
 
@@ -129,12 +175,13 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
             ds = simulate_auto(model, prof, sc["speed"], dt_max=float(settings["dt"]),
                                output_dt=settings["output_dt"] or max(float(settings["dt"]),
                                                                        0.004),
-                               dt_first=dt, duration=sc["duration"], check_dt=False,
-                               seed=int(sc["seed"]))
+                               dt_first=dt, check_dt=False, seed=int(sc["seed"]), **length,
+                               **kw)
             out["dt_s"] = float(ds.attrs["dt_s"])
         else:
-            ds = simulate(model, prof, sc["speed"], duration=sc["duration"], dt=dt,
-                          output_dt=settings["output_dt"], check_dt=False, seed=int(sc["seed"]))
+            ds = simulate(model, prof, sc["speed"], dt=dt, output_dt=settings["output_dt"],
+                          check_dt=False, seed=int(sc["seed"]), **length, **kw)
+        out["duration_s"] = float(ds["time"].values[-1])
         metrics = flatten_metrics(ds, settings["metrics"])
         out.update(status="ok", metrics=metrics)
         if settings.get("keep"):
