@@ -155,3 +155,30 @@ def test_bad_structure_input_names_the_field(tmp_path: Path, text: str, match: s
     p = write(tmp_path, head + text.replace("[grid]", "\n[grid]"))
     with pytest.raises(InputError, match=match):
         load_study(p)
+
+
+def test_a_smooth_road_is_run_once_whatever_the_seeds(tmp_path: Path) -> None:
+    bridge_file(tmp_path)
+    spec = load_study(write(tmp_path, """
+    [study]
+    name = "seeds"
+    vehicle = "quarter-truck"
+    structure = "span.toml"
+    seeds = [1, 2, 3]
+    [grid]
+    speed = ["40 km/h", "60 km/h"]
+    road_class = ["flat", "C"]
+    """))
+    scs = list(spec.scenarios())
+    assert spec.count() == len(scs) == 2 * (1 + 3)
+    assert len({s["id"] for s in scs}) == len(scs)
+    assert {s["seed"] for s in scs if s["road_class"] == "flat"} == {1}
+
+
+def test_the_bridge_example_study_is_valid() -> None:
+    from truckdyn.study.spec import load_study as load
+
+    root = Path(__file__).resolve().parents[1]
+    spec = load(root / "src/truckdyn/examples/bridge_daf.toml")
+    assert spec.structure is not None and "structure.daf" in spec.metrics
+    assert spec.count() == 8 * (1 + 3 + 3) * 2

@@ -22,7 +22,8 @@ Models
 ------
 * :class:`LinearSpring`: ``P = k d``.
 * :class:`PolynomialSpring`: ``P = k1 d + k3 d^3`` (hardening, ``k3 >= 0``; the series spring of
-  the Besinger damper model has the same form, REFERENCE.md sec. 1).
+  the Besinger damper model has the same form: Besinger, Cebon & Cole, Vehicle System
+  Dynamics 24, 1995).
 * :class:`ProgressiveSpring`: main leaf pack of rate ``k`` plus helper leaves ``j`` of rate
   ``k_j`` that engage after a compression gap ``g_j``: ``P = k d + sum_j k_j max(0, d - g_j)``
   (the usual piecewise-linear model of a two-stage truck leaf spring, e.g. Gillespie,

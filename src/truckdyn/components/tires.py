@@ -2,10 +2,11 @@
 
 Sources: the chapter's single-point-contact tyre (Yang, Chen & Li 2015, sec. 2.3); polynomial
 vertical stiffness as fitted to measured truck-tyre data (e.g. the cubic fits of Calspan
-measurements of a Goodyear 335/65R22.5 tyre in Project Chrono's FEDA tyre files, REFERENCE.md
-sec. 8); enveloping of short wavelengths by a moving average of the profile over the contact
-length (Harris, OBrien & Gonzalez, J. Sound Vib. 302, 2007), used as the documented equivalent of
-the chapter's flexible roller contact model (Guo, SAE 1993), whose equations were not available.
+measurements of a Goodyear 335/65R22.5 tyre in the FEDA vehicle data of Project Chrono,
+projectchrono.org); enveloping of short wavelengths by a moving average of the profile over the
+contact length (Harris, OBrien & Gonzalez, J. Sound Vib. 302, 2007), used as the documented
+equivalent of the chapter's flexible roller contact model (Guo, SAE 1993), whose equations were
+not available.
 
 Convention (components/base.py): ``x`` is the tyre's extension from its free (unloaded) radius,
 so a loaded tyre has ``x < 0``; the deflection is ``d = -x``. The force is tension positive; a

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from truckdyn.study.spec import StudySpec, column_value, run_duration
+from truckdyn.study.structures import FLAT
 from truckdyn.study.vehicles import canonical_json, digest
 
 #: the input columns of every row, before the parameter columns
@@ -61,7 +62,9 @@ def iter_scenarios(spec: StudySpec) -> Iterator[dict[str, Any]]:
                 veh = inputs["vehicle"]
                 vd = spec.vehicles[veh].digest
                 speed = float(inputs["speed"])
-                for seed in spec.seeds:
+                # a smooth road is the same for every seed: one run
+                seeds = spec.seeds[:1] if inputs["road_class"] == FLAT else spec.seeds
+                for seed in seeds:
                     yield {"id": scenario_id(fp, veh, vd, overrides, speed,
                                              inputs["road_class"], seed),
                            "vehicle": veh, "overrides": overrides, "speed": speed,

@@ -154,11 +154,20 @@ class StudySpec:
         return [k for k, _ in self.grid] + list(self.sample_keys)
 
     def count(self) -> int:
-        """Number of scenarios (without building them)."""
-        n = len(self.seeds) * max(1, len(self.sample_rows))
-        for _, values in self.grid:
-            n *= len(values)
-        return n
+        """Number of scenarios (without building them); a smooth road (``flat``) is run with
+        the first seed only."""
+        n = max(1, len(self.sample_rows))
+        classes: list[Any] = [self.fixed.get("road_class")]
+        for key, values in self.grid:
+            if key == "road_class":
+                classes = list(values)
+            else:
+                n *= len(values)
+        if "road_class" in self.sample_keys:  # sampled classes: count row by row
+            j = self.sample_keys.index("road_class")
+            per = n // max(1, len(self.sample_rows))
+            return per * sum(1 if r[j] == FLAT else len(self.seeds) for r in self.sample_rows)
+        return n * sum(1 if c == FLAT else len(self.seeds) for c in classes)
 
     def scenarios(self) -> Iterator[dict[str, Any]]:
         """The scenarios, lazily, in a stable order (see :mod:`truckdyn.study.scenarios`)."""

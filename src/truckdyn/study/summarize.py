@@ -274,6 +274,9 @@ def summarize_store(store: str | Path | Store, metrics: list[str] | None = None
             summary.binned.append(name)
             order = ok[col].groupby(keys.rename(name)).min().sort_values().index
             t = t.loc[order]
+        elif col == "road_class":  # by roughness (flat first), not alphabetically
+            t = t.loc[sorted(t.index, key=lambda c: -1 if str(c) == FLAT
+                             else ROAD_CLASSES.find(str(c)))]
         summary.tables[name] = t
     xs = {}
     for name in inputs:
