@@ -125,3 +125,14 @@ def test_simulate_over_a_bridge_and_its_report(capsys, tmp_path):
     text = html.read_text()
     assert "<h2>Structures</h2>" in text and "dynamic amplification factor" in text
     assert text.count("<img") >= 3  # the structure figure and the run plots
+    png = tmp_path / "s.png"
+    code, out, err = run(capsys, "structure", "plot", str(nc), "--out", str(png))
+    assert code == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a run without a structure: one line, exit 2
+    plain = tmp_path / "plain.nc"
+    code, _out, err = run(capsys, "simulate", "quarter-truck", "--duration", "1s", "--out",
+                          str(plain))
+    assert code == 0, err
+    code, _out, err = run(capsys, "structure", "plot", str(plain), "--out", str(png))
+    assert code == 2 and "not a run over a structure" in err and len(err.strip().splitlines()) == 1

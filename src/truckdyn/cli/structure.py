@@ -1,8 +1,11 @@
-"""CLI: ``truckdyn structure modes FILE`` and ``truckdyn structure examples``.
+"""CLI: ``truckdyn structure modes FILE``, ``structure plot RUN`` and ``structure examples``.
 
 ``modes`` prints the structure's modes (frequencies, damping ratios, the largest stable RK4
 step); ``--json`` prints one JSON object with the mode shapes at the stations, ``--plot`` draws
 them, ``--convergence`` adds the modes and elements needed for 1 % deflection accuracy.
+``plot`` draws the structure response of a saved run over a structure (``simulate --structure
+--out run.nc``): mid-span deflection against the crawling vehicle's, the deflection over position
+and time, its envelope and the deflection under each tyre.
 """
 
 from __future__ import annotations
@@ -134,6 +137,28 @@ def modes_cmd(
                   f"{c['elements_used']}")
     if plot is not None:
         print(f"plot            {plot}")
+
+
+@structure_app.command("plot")
+def plot_cmd(
+    run: Path = typer.Argument(..., help="A run over a structure (.nc from truckdyn simulate "
+                               "--structure ... --out run.nc)."),
+    out: Path = typer.Option(Path("structure.png"), "--out", help="The figure (PNG, PDF, SVG)."),
+) -> None:
+    """Plot a run's structure response: mid-span deflection against the crawling vehicle's,
+    deflection over position and time, envelope, deflection under each tyre."""
+    from truckdyn.files import check_output_file
+    from truckdyn.report.figures import save
+    from truckdyn.report.structure_plots import plot_structure_response
+    from truckdyn.solve.export import load_run
+
+    check_output_file(out, "--out")
+    ds = load_run(run)
+    if "structure_displacement" not in ds:
+        raise InputError(f"{run}: not a run over a structure (no structure_displacement; "
+                         "simulate with --structure)")
+    save(plot_structure_response(ds), out, tight=True)
+    print(f"plot {out}")
 
 
 @structure_app.command("examples")

@@ -573,7 +573,8 @@ def structure_section(ds: xr.Dataset, ev: RunEvaluation, heading: str = "h2") ->
                      "Top: mid-span deflection against the first axle's position, the run "
                      "(solid) and the crawling vehicle (dashed). Middle: the envelope of the "
                      "deflection along the structure and its shape at the largest deflection. "
-                     "Bottom: the deflection under each tyre.")
+                     "Third: the deflection over position and time. Bottom: the deflection "
+                     "under each tyre.")
     return h
 
 

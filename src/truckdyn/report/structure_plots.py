@@ -5,8 +5,8 @@
   static tyre loads at the same positions, ``structure_quasi_static_midspan``), whose largest
   ratio is the dynamic amplification factor; the envelope of the deflection along the structure
   (the least and the largest deflection every station saw) with the deflected shape at the
-  moment of the largest deflection; and the deflection under each tyre (what the wheels rode on)
-  against time.
+  moment of the largest deflection; the deflection over position and time (a map); and the
+  deflection under each tyre (what the wheels rode on) against time.
 * :func:`plot_daf_vs_speed`: the DAF of a study's runs against speed, one line per vehicle and
   road class.
 
@@ -43,8 +43,9 @@ def plot_structure_response(ds: xr.Dataset) -> Figure:
     spans = [str(s) for s in ds["span"].values]
     qs = 1e3 * np.asarray(ds["structure_quasi_static_midspan"].values, dtype=float)
     has_contact = "structure_deflection_at_contact" in ds
-    fig = Figure(figsize=(9.0, 9.0 if has_contact else 6.4), layout="constrained")
-    axs = fig.subplots(3 if has_contact else 2, 1)
+    n_ax = 4 if has_contact else 3
+    fig = Figure(figsize=(9.0, 3.0 * n_ax), layout="constrained")
+    axs = fig.subplots(n_ax, 1)
     ax = axs[0]
     for k, (m, name) in enumerate(zip(mids, spans, strict=True)):
         c = f"C{k % 10}"
@@ -72,8 +73,17 @@ def plot_structure_response(ds: xr.Dataset) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
 
+    ax = axs[2]  # over position and time: where and when the structure moved
+    lim = float(np.abs(w).max()) or 1.0
+    mesh = ax.pcolormesh(x, t, w, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest",
+                         rasterized=True)
+    fig.colorbar(mesh, ax=ax, label="deflection [mm]")
+    ax.set_xlabel("station along the road [m]")
+    ax.set_ylabel("time [s]")
+    ax.set_title("Deflection over position and time", fontsize=9)
+
     if has_contact:
-        ax = axs[2]
+        ax = axs[3]
         wc = 1e3 * np.asarray(ds["structure_deflection_at_contact"].values, dtype=float)
         for j, c in enumerate(ds["contact"].values):
             ax.plot(t, wc[:, j], lw=1.0, label=str(c).removesuffix(".contact"))
