@@ -3,10 +3,12 @@
 Prints, side by side on one machine:
 
 * the nonlinear spatial five-axle tractor-semitrailer (``five-axle-artic-spatial``: Fancher leaf
-  springs and Besinger dampers on the steer axle, levelled air springs on trailing arms on the
-  drive axle and the semitrailer's tridem, Besinger dampers everywhere) on a class C road at
-  80 km/h: 60 s through ``simulate`` at 4 ms, its speed over real time, the RMS run metrics
-  against a run at dt/8 (worst relative difference) and whether a new vehicle compiled anything;
+  springs and Besinger dampers on the steer axle, levelled air springs on trailing arms and
+  bilinear dampers on the drive axle and the semitrailer's tridem) on a class C road at
+  80 km/h: 60 s through ``simulate`` at 4 ms and at the largest step its time-step check
+  accepts (8 ms), the speed over real time, the RMS run metrics and the RMS of every element
+  force against a run at dt/8 (worst relative difference) and whether a new vehicle compiled
+  anything;
 * the cost per RK4 step against the number of axles: two-axle, three-axle, five-axle spatial
   built-ins and an eight-axle B-double road train written here (6x4 tractor, tandem lead
   semitrailer with a fifth wheel at its rear, tridem rear semitrailer), per step and per
@@ -25,6 +27,7 @@ import numpy as np
 
 from truckdyn.road.generate import generate_profile
 from truckdyn.solve.simulate import simulate
+from truckdyn.solve.stability import check_time_step
 from truckdyn.solve.summary import run_metrics
 from truckdyn.vehicle import load_vehicle
 from truckdyn.vehicle.library import _library_files
@@ -117,17 +120,27 @@ def main() -> None:
     # ---- the artic: speed and accuracy
     m = load_vehicle(ARTIC)
     simulate(m, road, SPEED, duration=2.0, dt=4e-3)  # compiled (cached) engine, warm
-    t_run = best_of(lambda: simulate(m, road, SPEED, duration=60.0, dt=4e-3))
-    ds = simulate(m, road, SPEED, duration=60.0, dt=4e-3)
-    ref = simulate(m, road, SPEED, duration=60.0, dt=5e-4, output_dt=4e-3)
-    a, b = _flat(run_metrics(ds)), _flat(run_metrics(ref))
-    worst = max(abs(a[k] - b[k]) / abs(b[k]) for k in b if abs(b[k]) > 0)
-    wk = max((k for k in b if abs(b[k]) > 0), key=lambda k: abs(a[k] - b[k]) / abs(b[k]))
     print(f"\n{ARTIC} ({m.n_dof} DOF, {len(m.elements)} elements, "
           f"{int(m.state_offsets()[1])} internal states)")
-    print(f"  60 s at dt = 4 ms: {t_run * 1e3:7.1f} ms   {60.0 / t_run:7.0f} x real time "
-          f"(target >= 1000 x)")
-    print(f"  RMS run metrics vs dt/8: worst {worst * 100:.3f} % ({wk}) (target <= 0.5 %)")
+    for dt in (4e-3, 8e-3):
+        out_dt = max(dt, 4e-3)
+        check_time_step(m, dt)  # the step is one the check accepts
+        t_run = best_of(lambda dt=dt, out_dt=out_dt: simulate(m, road, SPEED, duration=60.0,
+                                                              dt=dt, output_dt=out_dt))
+        ds = simulate(m, road, SPEED, duration=60.0, dt=dt, output_dt=out_dt)
+        ref = simulate(m, road, SPEED, duration=60.0, dt=dt / 8, output_dt=out_dt)
+        a, b = _flat(run_metrics(ds)), _flat(run_metrics(ref))
+        worst = max(abs(a[k] - b[k]) / abs(b[k]) for k in b if abs(b[k]) > 0)
+        wk = max((k for k in b if abs(b[k]) > 0), key=lambda k: abs(a[k] - b[k]) / abs(b[k]))
+        fa, fb = ds["force"].values, ref["force"].values
+        fa, fb = fa - fa.mean(axis=0), fb - fb.mean(axis=0)
+        rms_a, rms_b = np.sqrt((fa**2).mean(axis=0)), np.sqrt((fb**2).mean(axis=0))
+        rel = np.abs(rms_a - rms_b) / rms_b
+        j = int(np.argmax(rel))
+        print(f"  60 s at dt = {dt * 1e3:.0f} ms: {t_run * 1e3:7.1f} ms   {60.0 / t_run:7.0f} x "
+              f"real time (target >= 1000 x)")
+        print(f"    RMS run metrics vs dt/8: worst {worst * 100:.3f} % ({wk}); element force "
+              f"RMS: worst {rel[j] * 100:.3f} % ({ds['element'].values[j]}) (target <= 0.5 %)")
 
     # ---- a new vehicle compiles nothing: first call of a vehicle never run before
     with tempfile.TemporaryDirectory() as tmp:
