@@ -8,12 +8,13 @@ layer and the depth of subgrade that deforms.
 :class:`ResponseTable` holds the Burmister responses of one tyre: for tyre loads on a grid
 ``loads`` (N) and radial distances ``r`` (m), the horizontal radial and tangential strains at
 the bottom of the asphalt, the vertical strain on top of the subgrade and at the middle of every
-rutting sublayer. A wheel (one or two tyres at lateral offsets from an evaluation point) is then
-superposed: tyres on a line through the point (the axle direction ``y``) give
-``eps_yy = sum eps_r(|d_i|)``, ``eps_xx = sum eps_t(|d_i|)`` and no shear, so the largest
-horizontal strain is ``max(eps_xx, eps_yy)``. The Burmister solution is evaluated at
-:data:`SOLVED_LOADS` loads and splined (cubic, in the load) onto the table's finer grid of
-:data:`TABLE_LOADS` loads, on which the damage laws are evaluated and then interpolated
+rutting sublayer (with ``[pavement] plate``, the strains at the bottom of the asphalt come from
+that layered plate instead: :mod:`truckdyn.damage.plate_response`). A wheel (one or two tyres at
+lateral offsets from an evaluation point) is then superposed: tyres on a line through the point
+(the axle direction ``y``) give ``eps_yy = sum eps_r(|d_i|)``, ``eps_xx = sum eps_t(|d_i|)`` and
+no shear, so the largest horizontal strain is ``max(eps_xx, eps_yy)``. The Burmister solution is
+evaluated at :data:`SOLVED_LOADS` loads and splined (cubic, in the load) onto the table's finer
+grid of :data:`TABLE_LOADS` loads, on which the damage laws are evaluated and then interpolated
 linearly.
 """
 
@@ -56,6 +57,11 @@ class Pavement:
     temperature_c: float = 25.0
     subgrade_depth: float = 1.0
     rut: tuple[RutLayer, ...] = field(default_factory=tuple)
+    #: ``[pavement] plate``: the fatigue strain from this plate (a
+    #: :class:`~truckdyn.structure.plate.PlateModel`) instead of the half-space
+    plate: Any = None
+    #: the plate's raw description (``{"structure": {...}}``), for fingerprints
+    plate_raw: dict[str, Any] | None = None
 
     @property
     def asphalt_bottom(self) -> tuple[float, int]:
@@ -96,9 +102,19 @@ DEFAULT_LAYERS = [
 ]
 
 
-def parse_pavement(d: dict[str, Any] | None, where: str = "pavement") -> Pavement:
-    """Build a :class:`Pavement` from a TOML table (quantities with units; see docs)."""
+#: the keys of a ``[pavement]`` table
+PAVEMENT_KEYS = ("tyre_pressure", "temperature_c", "subgrade_depth", "layers", "plate")
+
+
+def parse_pavement(d: dict[str, Any] | None, where: str = "pavement",
+                   base_dir: Any = None) -> Pavement:
+    """Build a :class:`Pavement` from a TOML table (quantities with units; see docs); a
+    ``plate`` file is found relative to ``base_dir`` (the traffic file's folder)."""
     d = dict(d or {})
+    extra = sorted(set(d) - set(PAVEMENT_KEYS))
+    if extra:
+        raise InputError(f"{where}: unknown key(s) {', '.join(extra)} (allowed: "
+                         f"{', '.join(PAVEMENT_KEYS)})")
     layers_in = d.get("layers", DEFAULT_LAYERS)
     if not isinstance(layers_in, list) or not layers_in:
         raise InputError(f"{where}.layers: a list of layers from the surface down")
@@ -144,11 +160,43 @@ def parse_pavement(d: dict[str, Any] | None, where: str = "pavement") -> Pavemen
     depth = _num(d, "subgrade_depth", "m", where, 1.0)
     if not depth > 0.0:
         raise InputError(f"{where}.subgrade_depth: must be positive, got {depth} m")
+    plate, plate_raw = None, None
+    if "plate" in d:
+        plate, plate_raw = _plate(d["plate"], f"{where}.plate", base_dir)
     pav = Pavement(structure=st, tyre_pressure=p, temperature_c=temp, subgrade_depth=depth,
-                   rut=tuple(rut))
-    e_ac = st.layers[pav.asphalt_bottom[1]].modulus
+                   rut=tuple(rut), plate=plate, plate_raw=plate_raw)
+    e_ac = st.layers[pav.asphalt_bottom[1]].modulus if plate is None else \
+        float(plate.description.layers[0].E)
     transfer.check_range("ai_fatigue.modulus", [e_ac])
     return pav
+
+
+def _plate(source: Any, where: str, base_dir: Any = None) -> tuple[Any, dict[str, Any]]:
+    """The plate of ``[pavement] plate`` (a structure file or shipped example of type plate)."""
+    from pathlib import Path
+
+    from truckdyn.structure import load_structure
+    from truckdyn.structure.library import resolve
+    from truckdyn.structure.schema import read_structure_file
+
+    if not isinstance(source, str) or not source.strip():
+        raise InputError(f"{where}: a [structure] file or a shipped example of type 'plate', "
+                         f"got {source!r}")
+    src: Any = source.strip()
+    if base_dir is not None and not Path(src).is_absolute() and (Path(base_dir) / src).exists():
+        src = Path(base_dir) / src
+    try:
+        raw = read_structure_file(resolve(src))
+        model = load_structure(raw)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    if model.description.type != "plate" or not model.description.layers:
+        raise InputError(f"{where}: {source!r} is a {model.description.type}, not a layered "
+                         "plate (a strip has no transverse strain: use a plate)")
+    if model.width / 2 < TABLE_R_MAX:
+        raise InputError(f"{where}: the plate is {model.width:g} m wide; the response table "
+                         f"needs tyres up to {TABLE_R_MAX:g} m either side of its centre")
+    return model, raw
 
 
 @dataclass(frozen=True)
@@ -231,9 +279,16 @@ def response_table(pav: Pavement, max_load: float = TABLE_MAX_LOAD, n_loads: int
     fat_t = on_grid(full["eps_t"][0])
     sub_z = on_grid(full["eps_z"][1])
     rut_z = on_grid(np.moveaxis(full["eps_z"][2:], 0, -1))
+    e_ac = pav.structure.layers[i_f].modulus
+    if pav.plate is not None:  # the fatigue strain from the plate: radial = eps_yy (module doc)
+        from truckdyn.damage.plate_response import plate_strains
+
+        ex, ey, _w = plate_strains(pav.plate, solved, r, p)
+        fat_r, fat_t = on_grid(ey), on_grid(ex)
+        e_ac = float(pav.plate.description.layers[0].E)
     return ResponseTable(loads=loads, r=r, fat_r=fat_r, fat_t=fat_t, sub_z=sub_z, rut_z=rut_z,
-                         asphalt_modulus=pav.structure.layers[i_f].modulus)
+                         asphalt_modulus=e_ac)
 
 
-__all__ = ["DEFAULT_LAYERS", "Pavement", "ResponseTable", "RutLayer", "parse_pavement",
-           "response_table"]
+__all__ = ["DEFAULT_LAYERS", "PAVEMENT_KEYS", "Pavement", "ResponseTable", "RutLayer",
+           "parse_pavement", "response_table"]

@@ -101,7 +101,8 @@ def prepare(traffic: Traffic, road: str | None = None, years: float | None = Non
 
     where = str(traffic.path or traffic.name)
     try:
-        pav = parse_pavement(traffic.pavement, "pavement")
+        pav = parse_pavement(traffic.pavement, "pavement",
+                             traffic.path.parent if traffic.path else None)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
     vehicles = []
@@ -146,7 +147,8 @@ def prepare(traffic: Traffic, road: str | None = None, years: float | None = Non
              "road": road_info, "years": [e[1] for e in eps], "ppu": ppu,
              "pavement": {"layers": [vars(lay) for lay in pav.structure.layers],
                           "p": pav.tyre_pressure, "T": pav.temperature_c,
-                          "depth": pav.subgrade_depth, "laws": laws},
+                          "depth": pav.subgrade_depth, "laws": laws,
+                          **({"plate": pav.plate_raw} if pav.plate_raw is not None else {})},
              "lateral": list(P.LATERAL), "exponents": list(P.EXPONENTS), "version": 1}
     fingerprint = digest(fp_in, 24)
     base["fingerprint"] = fingerprint
