@@ -25,11 +25,12 @@ import math
 import numbers
 import re
 from functools import lru_cache
-from typing import Any
-
-import pint
+from typing import TYPE_CHECKING, Any
 
 from truckdyn.errors import InputError
+
+if TYPE_CHECKING:  # pint is imported on the first quantity (a plain number never needs it)
+    import pint
 
 #: longest quantity or unit string accepted (characters)
 MAX_LENGTH = 64
@@ -47,9 +48,12 @@ _NONFINITE = re.compile(r"[+-]?(nan|inf|infinity)\b", re.IGNORECASE)
 
 
 def ureg() -> pint.UnitRegistry:
-    """The package's shared unit registry (created on first use)."""
+    """The package's shared unit registry (created on first use; pint itself is imported then,
+    so that commands and scripts that convert no quantity do not pay its import)."""
     global _UREG
     if _UREG is None:
+        import pint
+
         _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
                                   on_redefinition="ignore")
         # spatial and temporal frequencies count cycles: 1 cycle/m is 1 1/m here (pint's own
@@ -171,6 +175,8 @@ def parse_unit(text: str, what: str = "unit") -> list[tuple[str, float]]:
 @lru_cache(maxsize=256)
 def _unit_of(factors: tuple[tuple[str, float], ...], what: str) -> Any:
     """The pint unit of checked factors, each name looked up in the registry by itself."""
+    import pint
+
     reg = ureg()
     unit = reg.dimensionless
     for name, exp in factors:
@@ -192,6 +198,8 @@ def _si(si_unit: str) -> Any:
 
 def _convert(value: float, factors: list[tuple[str, float]], si_unit: str, what: str,
              text: str) -> float:
+    import pint
+
     unit = _unit_of(tuple(factors), what)
     target = _si(si_unit)
     try:

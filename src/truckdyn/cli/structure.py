@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from truckdyn.cli.app import app
@@ -54,6 +53,7 @@ def plot_modes(source: str | Path, out: Path, n: int = 6) -> Path:
     import tempfile
 
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

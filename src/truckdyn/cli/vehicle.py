@@ -6,7 +6,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from truckdyn.cli.app import app
@@ -92,6 +91,8 @@ def simulate_cmd(
 
     Example: truckdyn simulate two-axle-planar-seat --road C --speed 60km/h --duration 30s --json
     """
+    import numpy as np
+
     from truckdyn.files import check_output_file
     from truckdyn.road.for_run import read_speed_profile, road_for_model, speed_history_travel
     from truckdyn.solve.auto_step import is_auto, simulate_auto
