@@ -1,0 +1,92 @@
+"""The generic engine against a kernel generated for one vehicle (run: python
+benchmarks/bench_engine.py).
+
+For every built-in vehicle (nonlinear, as shipped) on an ISO class C road at 60 km/h, 60 s at
+the step its time-step check accepts up to 4 ms: the engine call of ``simulate``
+(:func:`truckdyn.solve.engine.integrate`, one compiled kernel for every vehicle) against the
+same problem integrated by a kernel written for that vehicle alone
+(``benchmarks/specialised_kernel.py``: topology and constants unrolled, the element kernels
+called directly, the same RK4), best of 5, side by side in one process; the ratio, and the
+largest difference of the recorded histories relative to their range (the same arithmetic up
+to the reassociation fast-math allows). The specialised kernel's own compilation (seconds per
+vehicle) is not in its time. Also the fixed cost of ``simulate`` outside the engine (road rows,
+equilibrium cache, dataset), as the whole call minus the engine call.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from truckdyn.road.generate import generate_profile
+from truckdyn.solve import engine
+from truckdyn.solve.simulate import simulate
+from truckdyn.solve.stability import stable_step
+from truckdyn.vehicle import load_vehicle
+from truckdyn.vehicle.library import library_names
+
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
+from specialised_kernel import capture_engine_call, fresh_outputs, specialise  # noqa: E402
+
+SPEED = 60 / 3.6
+DURATION = 60.0
+
+
+def best(fn, n: int = 5) -> float:
+    b = float("inf")
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        b = min(b, time.perf_counter() - t0)
+    return b
+
+
+def main() -> None:
+    names = [n for n in library_names() if not n.endswith(("-linear", "-unladen"))]
+    roads = {}
+    print(f"python {sys.version.split()[0]}; {DURATION:g} s on class C at 60 km/h, best of 5")
+    print(f"{'vehicle':32s} {'dt':>6s} {'engine':>9s} {'special':>9s} {'ratio':>6s} "
+          f"{'simulate':>9s} {'outside':>8s}  max diff")
+    ratios = []
+    for name in names:
+        m = load_vehicle(name)
+        spatial = m.mode == "spatial"
+        key = 2 if spatial else 1
+        if key not in roads:
+            roads[key] = generate_profile(road_class="C", length=1100.0, n_tracks=key,
+                                          track_width=2.0 if spatial else None, seed=1)
+        road = roads[key]
+        dt = min(4e-3, stable_step(m, 4e-3, 4e-3))
+
+        def run(m=m, road=road, dt=dt):
+            return simulate(m, road, SPEED, duration=DURATION, dt=dt, output_dt=4e-3)
+
+        run()
+        args, kw = capture_engine_call(m, run)
+        vm, rd, _sd, _ms, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
+        mod = specialise(m)
+        out_s = fresh_outputs(out)
+        mod.integrate(vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0, out_s)
+        t_gen = best(lambda args=args: engine.integrate(*args[:-1], fresh_outputs(args[-1])))
+        t_spec = best(lambda: mod.integrate(vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0,
+                                            qd0, fresh_outputs(out)))
+        t_sim = best(run)
+        out_g = fresh_outputs(out)
+        engine.integrate(*args[:-1], out_g)
+        diff = 0.0
+        for a, b in ((out_g.q, out_s.q), (out_g.f, out_s.f)):
+            rng = np.ptp(b, axis=0)
+            rng[rng == 0] = 1.0
+            diff = max(diff, float(np.max(np.abs(a - b) / rng)))
+        ratios.append(t_gen / t_spec)
+        print(f"{name:32s} {dt * 1e3:5.2g}ms {t_gen * 1e3:7.1f}ms {t_spec * 1e3:7.1f}ms "
+              f"{t_gen / t_spec:6.2f} {t_sim * 1e3:7.1f}ms {(t_sim - t_gen) * 1e3:6.1f}ms  "
+              f"{diff:.1e}")
+    print(f"generic / specialised: {min(ratios):.2f} .. {max(ratios):.2f} "
+          f"(target <= 1.25)")
+
+
+if __name__ == "__main__":
+    main()
