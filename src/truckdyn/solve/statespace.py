@@ -172,21 +172,13 @@ def linear_system(model: VehicleModel) -> LinearSystem:
     require_linear(model)
     if model.x_static is None:
         model.equilibrium()
-    n = model.n_dof
     nc = len(model.contacts)
     gm = model.row_matrix()
     kc = [element_kc(e) for e in model.elements]
     k = np.array([v[0] for v in kc])  # type: ignore[index]
     c = np.array([v[1] for v in kc])  # type: ignore[index]
-    kmat = gm.T @ (k[:, None] * gm)
-    cmat = gm.T @ (c[:, None] * gm)
-    kr = np.zeros((n, nc))
-    cr = np.zeros((n, nc))
     cont = np.array([e.contact for e in model.elements], dtype=np.int64)
-    for i, ci in enumerate(cont):
-        if ci >= 0:
-            kr[:, ci] += k[i] * gm[i]
-            cr[:, ci] += c[i] * gm[i]
+    kmat, cmat, kr, cr = _assemble(gm, k, c, cont, nc)
     tw = model.meta.get("track_width")
     assert model.x_static is not None
     fs = np.array([model.static_force(e, float(x)) for e, x in zip(model.elements,
@@ -197,6 +189,32 @@ def linear_system(model: VehicleModel) -> LinearSystem:
                         contacts=list(model.contacts), points=dict(model.points),
                         axles=list(model.axles), static_loads=dict(model.static_loads),
                         track_width=None if tw is None else float(tw))
+
+
+def _assemble(gm: np.ndarray, k: np.ndarray, c: np.ndarray, cont: np.ndarray, nc: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``K, C, K_r, C_r`` from the element rows ``gm``, stiffnesses, dampings and contacts."""
+    n = gm.shape[1]
+    kmat = gm.T @ (k[:, None] * gm)
+    cmat = gm.T @ (c[:, None] * gm)
+    kr = np.zeros((n, nc))
+    cr = np.zeros((n, nc))
+    for i, ci in enumerate(cont):
+        if ci >= 0:
+            kr[:, ci] += k[i] * gm[i]
+            cr[:, ci] += c[i] * gm[i]
+    return kmat, cmat, kr, cr
+
+
+def with_element_kc(s: LinearSystem, k: np.ndarray, c: np.ndarray) -> LinearSystem:
+    """``s`` with other element stiffnesses ``k`` (N/m) and dampings ``c`` (N s/m), same
+    geometry and masses (static forces kept: for the dynamics about the static state)."""
+    k = np.asarray(k, dtype=float)
+    c = np.asarray(c, dtype=float)
+    if k.shape != s.k.shape or c.shape != s.c.shape:
+        raise ValueError("with_element_kc: one stiffness and one damping per element")
+    kmat, cmat, kr, cr = _assemble(s.G, k, c, s.contact, s.n_contacts)
+    return replace(s, K=kmat, C=cmat, Kr=kr, Cr=cr, k=k, c=c)
 
 
 def as_system(model: VehicleModel | LinearSystem) -> LinearSystem:
@@ -326,4 +344,4 @@ def state_space(model: VehicleModel | LinearSystem,
 
 __all__ = ["LinearSystem", "OutputMatrices", "StateSpace", "as_system", "element_kc",
            "frequency_model", "linear_system", "nonlinear_elements", "output_matrices",
-           "output_names", "require_linear", "state_space"]
+           "output_names", "require_linear", "state_space", "with_element_kc"]
