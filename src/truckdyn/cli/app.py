@@ -40,8 +40,12 @@ rig_app = typer.Typer(help="Virtual test rigs: synthetic bench-test data.", no_a
 fit_app = typer.Typer(help="Identify component parameters from test data.", no_args_is_help=True)
 road_app = typer.Typer(help="ISO 8608 road profiles: generate and analyse.", no_args_is_help=True)
 study_app = typer.Typer(help="Sweeps and Monte Carlo studies.", no_args_is_help=True)
+identify_app = typer.Typer(help="In-service identification: suspension parameters and road "
+                           "profile from measurements on a driving vehicle.",
+                           no_args_is_help=True)
 
-GROUPS = {"rig": rig_app, "fit": fit_app, "road": road_app, "study": study_app}
+GROUPS = {"rig": rig_app, "fit": fit_app, "road": road_app, "study": study_app,
+          "identify": identify_app}
 
 STATE = {"debug": False}
 

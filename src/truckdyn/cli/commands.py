@@ -4,6 +4,7 @@ from truckdyn.cli import (  # noqa: F401
     air_spring,
     damper,
     demo,
+    identify,
     leaf_spring,
     report,
     response,
