@@ -73,6 +73,9 @@ MIN_COHERENCE = 0.5
 MAX_REL_STD = 0.5
 #: correlation magnitude above which a pair of parameters is flagged
 MAX_CORRELATION = 0.99
+#: half width (Welch bins) and sub-steps per bin of the spectral-window model of the H1 estimate
+KERNEL_BINS = 4
+KERNEL_SUBSTEPS = 8
 #: equivalent-number-of-averages factor of 50 %-overlapped Hann segments (Welch 1967)
 WELCH_HANN_50 = 1.0 / 1.056
 
@@ -216,6 +219,7 @@ class TransmissibilityEstimate:
     references: list[str]
     responses: list[str]
     n_averages: float
+    resolution: float = 0.0
 
 
 def estimate_transmissibility(meas: Measurements, references: Sequence[str],
@@ -248,7 +252,7 @@ def estimate_transmissibility(meas: Measurements, references: Sequence[str],
     var = snn[:, :, None] * diag[:, None, :] / nd
     mask = coh >= min_coherence
     return TransmissibilityEstimate(f[sel], t, var, coh, mask, list(references), list(responses),
-                                    nd)
+                                    nd, float(f[1] - f[0]))
 
 
 def model_transmissibility(s: LinearSystem, f: np.ndarray, speed: float,
@@ -260,6 +264,48 @@ def model_transmissibility(s: LinearSystem, f: np.ndarray, speed: float,
                            inputs="tracks").values
     nr = len(references)
     return h[:, nr:, :] @ np.linalg.inv(h[:, :nr, :])
+
+
+def hann_kernel(b: np.ndarray) -> np.ndarray:
+    """Spectral window ``|W(b)|^2 / |W(0)|^2`` of a Hann window at ``b`` bins from a line
+    (``W(b) ~ sinc(b) / (1 - b^2)``; Harris 1978)."""
+    b = np.asarray(b, dtype=float)
+    den = 1.0 - b ** 2
+    near = np.abs(den) < 1e-9
+    w = np.where(near, 0.5, np.sinc(b) / np.where(near, 1.0, den))
+    return w ** 2  # type: ignore[no-any-return]
+
+
+def expected_transmissibility(s: LinearSystem, est: TransmissibilityEstimate, speed: float,
+                              waviness: float = 2.0) -> np.ndarray:
+    """What the H1 estimate of :func:`estimate_transmissibility` converges to for the linear
+    system ``s`` driven by an ISO road (``G_d ~ n^-waviness``, level immaterial): the ratio of
+    the model's cross-spectra smoothed by the Hann spectral window, ``(K * S_yx)(K * S_xx)^-1``.
+    It differs from ``H_y H_x^-1`` by the leakage of the finite segments, notably for delayed
+    responses (the rear axle's to the front axle's road; Bendat & Piersol, sec. 9.1.4)."""
+    from truckdyn.solve.frequency import frequency_response
+
+    df = est.resolution
+    span, sub = KERNEL_BINS, KERNEL_SUBSTEPS
+    fg = np.arange(est.f[0] - span * df, est.f[-1] + span * df + 0.5 * df / sub, df / sub)
+    fg = fg[fg > 0.0]
+    h = frequency_response(s, fg, speed=speed,
+                           outputs=list(est.references) + list(est.responses),
+                           inputs="tracks").values
+    nr = len(est.references)
+    g = (fg / speed) ** (-float(waviness))
+    hx, hy = h[:, :nr, :], h[:, nr:, :]
+    sxx = np.einsum("frt,f,fst->frs", hx, g, np.conj(hx))
+    syx = np.einsum("fyt,f,fst->fys", hy, g, np.conj(hx))
+    out = np.empty(est.T.shape, dtype=complex)
+    for k, fk in enumerate(est.f):
+        lo = np.searchsorted(fg, fk - span * df)
+        hi = np.searchsorted(fg, fk + span * df, side="right")
+        w = hann_kernel((fg[lo:hi] - fk) / df)
+        sx = np.einsum("f,frs->rs", w, sxx[lo:hi])
+        sy = np.einsum("f,fys->ys", w, syx[lo:hi])
+        out[k] = sy @ np.linalg.inv(sx)
+    return out
 
 
 def default_references(s: LinearSystem, names: Sequence[str]) -> list[str]:
@@ -337,14 +383,16 @@ class VehicleIdentification:
 
 
 def _residual_fn(s: LinearSystem, groups: Sequence[ParameterGroup], est: TransmissibilityEstimate,
-                 speed: float) -> Any:
+                 speed: float, leakage: bool = True) -> Any:
     sig = np.sqrt(est.var / 2.0)
     keep = np.broadcast_to(est.mask[:, :, None], est.T.shape)
 
     def model_t(values: np.ndarray) -> np.ndarray:
         k, c = scaled_kc(s, groups, values)
-        return model_transmissibility(with_element_kc(s, k, c), est.f, speed, est.references,
-                                      est.responses)
+        sv = with_element_kc(s, k, c)
+        if leakage:
+            return expected_transmissibility(sv, est, speed)
+        return model_transmissibility(sv, est.f, speed, est.references, est.responses)
 
     def resid(values: np.ndarray) -> np.ndarray:
         d = (model_t(values) - est.T) / sig
@@ -406,6 +454,26 @@ def identify_vehicle(model: VehicleModel, meas: Measurements,
     free = np.ones(len(groups), dtype=bool)
     values = nominal.copy()
     reasons: dict[int, str] = {}
+    # structural identifiability: the exact transmissibilities H_y H_x^-1 at the nominal values
+    # (the leakage model of the estimate must not make a parameter seem identifiable)
+    _, plain = _residual_fn(s, groups, est, meas.speed, leakage=False)
+    r0 = plain(nominal)
+    jac0 = np.empty((r0.size, len(groups)))
+    for j in range(len(groups)):
+        v = nominal.copy()
+        v[j] *= math.exp(1e-4)
+        jac0[:, j] = (plain(v) - r0) / 1e-4
+    norms = np.linalg.norm(jac0, axis=0)
+    try:
+        sd0 = np.sqrt(np.abs(np.diag(np.linalg.inv(jac0.T @ jac0))))
+    except np.linalg.LinAlgError:
+        sd0 = np.full(len(groups), np.inf)
+    for j in range(len(groups)):
+        if not (sd0[j] <= MAX_REL_STD) or norms[j] < 1e-6 * norms.max():
+            free[j] = False
+            reasons[j] = ("the transmissibilities between the measured signals do not depend "
+                          f"on it (relative standard error {sd0[j]:.2g}): not identifiable "
+                          "from these signals")
     cov_log = np.zeros((0, 0))
     chi2 = 0.0
     nres = 0
@@ -478,5 +546,6 @@ def identify_vehicle(model: VehicleModel, meas: Measurements,
 
 __all__ = ["DEFAULT_BAND", "DEFAULT_SEGMENT", "IdentifiedParameter", "ParameterGroup",
            "TransmissibilityEstimate", "VehicleIdentification", "apply_parameters",
-           "default_references", "estimate_transmissibility", "identify_vehicle",
+           "default_references", "estimate_transmissibility", "expected_transmissibility",
+           "hann_kernel", "identify_vehicle",
            "model_transmissibility", "parameter_groups", "scaled_kc"]

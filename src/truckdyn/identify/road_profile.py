@@ -6,7 +6,9 @@ position ``X(t)`` filtered by the vehicle's track responses (:func:`truckdyn.sol
 frequency_response`, the axle delays and the tyres' enveloping included) plus sensor noise.
 In the frequency domain, line by line of the record's DFT, ``Y = H Z + N``. With the Gaussian
 priors ``Z ~ CN(0, P)``, ``P = G_z I`` (``G_z(f) = G_d(f/u)/u``, the ISO 8608 power law
-``G_d(n) = G_d(n0) (n/n0)^-w`` of each track, tracks taken independent) and white noise ``N ~
+``G_d(n) = G_d(n0) (n/n0)^-w`` of each track from the ISO band's lower end ``n1 = 0.011``
+cycles/m up, rolling off as ``n^2`` below it: longer waves are grade, not roughness, and no
+vehicle sensor resolves them; tracks taken independent) and white noise ``N ~
 CN(0, R)``, ``R = diag(S_n)``, the posterior mean and covariance of every line are the
 Wiener / Tikhonov regularised inverse (Wiener 1949; Tikhonov & Arsenin 1977; Hansen,
 *Discrete Inverse Problems*, 2010, ch. 4):
@@ -165,8 +167,7 @@ def reconstruct_road(model: VehicleModel, meas: Measurements, waviness: float = 
     h = np.zeros((f.size, len(names), nt), dtype=complex)
     h[1:] = frequency_response(s, f[1:], speed=u, outputs=names, inputs="tracks").values
     rn = np.array([2.0 * sig[k] ** 2 * dt for k in names])  # one-sided white noise PSD
-    shape = np.zeros(f.size)
-    shape[1:] = (f[1:] / u / N0) ** (-float(waviness)) / u  # G_z / G_d(n0)
+    shape = prior_shape(f / u, waviness) / u  # G_z / G_d(n0), temporal
     hh = np.conj(np.swapaxes(h, 1, 2))  # (nf, nt, m)
     level = class_gd("C") if gd_n0 is None else float(gd_n0)
     iters = EM_ITERATIONS if gd_n0 is None else 1
@@ -217,9 +218,24 @@ def reconstruct_road(model: VehicleModel, meas: Measurements, waviness: float = 
         seconds=time.perf_counter() - t0, notes=notes)
 
 
+def prior_shape(n: np.ndarray, waviness: float = 2.0) -> np.ndarray:
+    """``G_d(n) / G_d(n0)`` of the prior: ``(n/n0)^-w`` from the ISO band's lower end ``n1``
+    up, ``(n1/n0)^-w (n/n1)^2`` below it (wavelengths beyond ``1/n1`` are grade, not roughness);
+    0 at ``n = 0``."""
+    n = np.asarray(n, dtype=float)
+    n1 = ISO_FIT_BAND[0]
+    out = np.zeros(n.shape)
+    pos = n > 0
+    np_ = n[pos]
+    out[pos] = np.where(np_ >= n1, (np.maximum(np_, n1) / N0) ** (-float(waviness)),
+                        (n1 / N0) ** (-float(waviness)) * (np_ / n1) ** 2)
+    return out
+
+
 def _delay_span(s: Any) -> float:
     offs = [c.offset for c in s.contacts]
     return float(max(offs) - min(offs)) if offs else 0.0
 
 
-__all__ = ["DEFAULT_NOISE_FRACTION", "RESOLVED", "RoadReconstruction", "reconstruct_road"]
+__all__ = ["DEFAULT_NOISE_FRACTION", "RESOLVED", "RoadReconstruction", "prior_shape",
+           "reconstruct_road"]
