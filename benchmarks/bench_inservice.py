@@ -103,7 +103,7 @@ def main() -> None:
     for name in ("two-axle-planar-linear", "two-axle-spatial-linear",
                  "five-axle-artic-spatial-linear"):
         _, truth, meas = twin(name, distance=1000.0)
-        first, tbest, rec = best(lambda truth=truth, meas=meas: reconstruct_road(truth, meas))
+        first, tbest, _ = best(lambda truth=truth, meas=meas: reconstruct_road(truth, meas))
         s = linear_system(frequency_model(truth, linearize=True)[0])
         nf = meas.time.size // 2 + 1
         f = np.linspace(1e-3, 0.5 / meas.dt, nf)
