@@ -26,9 +26,13 @@ def csv_data(tmp_path_factory):
 def test_identify_vehicle_csv(capsys, csv_data, tmp_path):
     path, tv = csv_data
     out, plot = tmp_path / "fit.json", tmp_path / "fit.png"
+    html = tmp_path / "fit.html"
     code, stdout, err = run(capsys, "identify", "vehicle", VEHICLE, str(path), "--json",
-                            "--out", str(out), "--plot", str(plot))
+                            "--out", str(out), "--plot", str(plot), "--report", str(html))
     assert code == 0, err
+    page = html.read_text(encoding="utf-8")
+    assert "Suspension parameters" in page and "data:image/png;base64," in page
+    assert "k:rear" in page
     d = json.loads(stdout)
     assert json.loads(out.read_text()) == d
     assert plot.stat().st_size > 10_000
@@ -48,8 +52,11 @@ def test_identify_road_with_identified_parameters(capsys, csv_data, tmp_path):
     prof, plot = tmp_path / "road.csv", tmp_path / "road.png"
     code, stdout, err = run(capsys, "identify", "road", VEHICLE, str(path), "--identified",
                             str(fit), "--noise", "accel:over_front=0.05m/s^2", "--out",
-                            str(prof), "--plot", str(plot), "--json")
+                            str(prof), "--plot", str(plot), "--json", "--report",
+                            str(tmp_path / "road.html"))
     assert code == 0, err
+    page = (tmp_path / "road.html").read_text(encoding="utf-8")
+    assert "Road under the wheels" in page and "class C" in page
     d = json.loads(stdout)
     assert d["iso_class"] == "C"
     assert d["noise"]["accel:over_front"] == pytest.approx(0.05)

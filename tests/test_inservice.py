@@ -188,6 +188,33 @@ def test_bad_inputs():
         apply_parameters(nominal, {"k:front": -1.0})
 
 
+def test_nonlinear_truck_misfit_visible_and_road_still_improved():
+    """Other physics: data of the nonlinear two-axle truck (Besinger dampers, Fancher leaf
+    springs; its tyres are linear and held known). The linear equivalent cannot fit exactly:
+    the misfit is reported (chi2/dof far above 1, and the standard errors widened by it); the
+    identified equivalent still reconstructs the road's IRI within 10 % and better than the
+    describing-function linearisation at 10 mm / 1.5 Hz does."""
+    truth = load_vehicle("two-axle-planar")
+    prof = road_for_model(truth, "C", 1100.0, 4)
+    ds = simulate(truth, prof, SPEED, distance=1050.0, dt=5e-4, output_dt=4e-3, seed=4)
+    meas = _noisy(from_run(ds, truth), 4)
+    res = identify_vehicle(truth, meas)
+    d = res.to_dict()
+    assert d["chi2_per_dof"] > 5.0
+    lin = identify_vehicle(load_vehicle("two-axle-planar-linear"), _twin(
+        "two-axle-planar-linear", duration=60.0)[4]).to_dict()
+    assert lin["chi2_per_dof"] < 2.0
+    errs = {}
+    for name, model in (("identified", res.model), ("linearised", truth)):
+        rec = reconstruct_road(model, meas)
+        true_p, rec_p = _same_stretch(rec, prof)
+        it = iri(true_p, segment=None).overall
+        errs[name] = abs(iri(rec_p, segment=None).overall - it) / it
+        assert rec.road_class == "C"
+    assert errs["identified"] < 0.10
+    assert errs["identified"] < 0.5 * errs["linearised"]
+
+
 # ------------------------------------------------------------------------- road
 def _same_stretch(rec, prof, trim=30.0):
     p = rec.profile

@@ -111,6 +111,7 @@ def identify_vehicle_cmd(
     out: Path = typer.Option(None, "--out", help="Write the result as JSON."),
     plot: Path = typer.Option(None, "--plot", help="Plot measured against identified "
                               "transmissibilities (.png, .pdf or .svg)."),
+    report: Path = typer.Option(None, "--report", help="Write an HTML report (.html)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Identify a vehicle's linear-equivalent suspension parameters from in-service data.
@@ -123,6 +124,7 @@ def identify_vehicle_cmd(
     seg = to_si(segment, "s", "--segment", positive=True)
     _check_out(out, "--out", (".json",))
     _check_out(plot, "--plot", (".png", ".pdf", ".svg"))
+    _check_out(report, "--report", (".html",))
     model, meas = _load(vehicle, data, columns, speed, outputs, unladen)
     res = identify_vehicle(model, meas, parameters=_names(parameters, "--parameters"),
                            tires=tires, references=_names(references, "--references"), band=b,
@@ -136,6 +138,12 @@ def identify_vehicle_cmd(
 
         save_figure(plot_transmissibility(res), plot)
         print(f"saved {plot}", file=sys.stderr)
+    if report is not None:
+        from truckdyn.report.inservice_report import identification_section, write_report
+
+        write_report(report, f"In-service identification: {res.vehicle}",
+                     identification_section(res))
+        print(f"saved {report}", file=sys.stderr)
     for n in res.notes:
         print(f"note: {n}", file=sys.stderr)
     if json_out:
@@ -178,6 +186,7 @@ def identify_road_cmd(
     out: Path = typer.Option(None, "--out", help="Write the reconstructed profile (CSV)."),
     plot: Path = typer.Option(None, "--plot", help="Plot measured against fitted signals and "
                               "the profile (.png, .pdf or .svg)."),
+    report: Path = typer.Option(None, "--report", help="Write an HTML report (.html)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Reconstruct the road profile under the wheels from in-service data.
@@ -190,6 +199,7 @@ def identify_road_cmd(
     gd_n0 = None if gd is None else to_si(gd, "m^3", "--gd", positive=True)
     _check_out(out, "--out", (".csv",))
     _check_out(plot, "--plot", (".png", ".pdf", ".svg"))
+    _check_out(report, "--report", (".html",))
     model, meas = _load(vehicle, data, columns, speed, outputs, unladen, noise)
     if identified is not None:
         from truckdyn.files import read_text
@@ -213,4 +223,9 @@ def identify_road_cmd(
 
         save_figure(plot_road_reconstruction(rec), plot)
         print(f"saved {plot}", file=sys.stderr)
+    if report is not None:
+        from truckdyn.report.inservice_report import road_section, write_report
+
+        write_report(report, f"Road reconstructed from {data.name}", road_section(rec))
+        print(f"saved {report}", file=sys.stderr)
     print(json.dumps(d) if json_out else json.dumps(d, indent=2))

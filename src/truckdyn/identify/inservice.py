@@ -314,9 +314,9 @@ def default_references(s: LinearSystem, names: Sequence[str]) -> list[str]:
     from truckdyn.solve.frequency import track_names
 
     nt = len(track_names(s))
-    tire_dofs = [s.dofs[j] for j in sorted({int(j) for i, e in enumerate(s.elements)
-                                            if e.role == "tire"
-                                            for j in np.flatnonzero(s.G[i])})]
+    from truckdyn.identify.measurements import tire_dofs as _tire_dofs
+
+    tire_dofs = _tire_dofs(s)
     cand = [f"acceleration:{d}" for d in tire_dofs if f"acceleration:{d}" in names]
     if len(cand) < nt:
         raise InputError(f"vehicle '{s.name}': needs {nt} reference signal(s), the measured "

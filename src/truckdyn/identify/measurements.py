@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from truckdyn.errors import InputError
-from truckdyn.solve.statespace import LinearSystem, as_system
+from truckdyn.solve.statespace import LinearSystem
 from truckdyn.vehicle.model import VehicleModel
 
 #: relative spread of the speed column (max - min over the mean) accepted as constant
@@ -110,23 +110,29 @@ class Measurements:
 
 
 def measurable_outputs(model: VehicleModel | LinearSystem) -> dict[str, str]:
-    """Every signal name a measurement of ``model`` may carry, with its SI unit."""
-    s = as_system(model)
-    rot = {d for d in s.dofs if not d.startswith("z")}
-    out = {f"accel:{p}": "m/s^2" for p in s.points}
-    out.update({f"acceleration:{d}": "rad/s^2" if d in rot else "m/s^2" for d in s.dofs})
-    out.update({f"deflection:{e.name}": "m" for e in s.elements})
+    """Every signal name a measurement of ``model`` may carry, with its SI unit (the names
+    depend on the topology only: a nonlinear vehicle is not linearised for them)."""
+    rot = {d for d in model.dofs if not d.startswith("z")}
+    out = {f"accel:{p}": "m/s^2" for p in model.points}
+    out.update({f"acceleration:{d}": "rad/s^2" if d in rot else "m/s^2" for d in model.dofs})
+    out.update({f"deflection:{e.name}": "m" for e in model.elements})
     return out
 
 
+def tire_dofs(model: VehicleModel | LinearSystem) -> list[str]:
+    """The coordinates the tyres act on (axle heave, and roll when spatial), in DOF order."""
+    g = model.G if isinstance(model, LinearSystem) else model.row_matrix()
+    idx = sorted({int(j) for i, e in enumerate(model.elements) if e.role == "tire"
+                  for j in np.flatnonzero(g[i])})
+    return [model.dofs[j] for j in idx]
+
+
 def default_outputs(model: VehicleModel | LinearSystem) -> list[str]:
-    """The signals taken from a run when none are named: every body point's acceleration and
-    the acceleration of every coordinate the tyres act on (axle heave, and roll when spatial)."""
-    s = as_system(model)
-    tire_dofs = sorted({int(j) for i, e in enumerate(s.elements) if e.role == "tire"
-                        for j in np.flatnonzero(s.G[i])})
-    names = [f"accel:{p}" for p in s.points if p != "cg" or len(s.points) == 1]
-    names += [f"acceleration:{s.dofs[j]}" for j in tire_dofs]
+    """The signals taken from a run when none are named: every body point's acceleration
+    (``cg`` left out when there are others) and the acceleration of every coordinate the tyres
+    act on."""
+    names = [f"accel:{p}" for p in model.points if p != "cg" or len(model.points) == 1]
+    names += [f"acceleration:{d}" for d in tire_dofs(model)]
     return names
 
 
@@ -235,4 +241,4 @@ def write_measurements(path: str | os.PathLike[str], meas: Measurements,
 
 
 __all__ = ["KINDS", "Measurements", "default_outputs", "from_run", "measurable_outputs",
-           "read_measurements", "write_measurements"]
+           "read_measurements", "tire_dofs", "write_measurements"]
