@@ -22,6 +22,7 @@ from truckdyn.errors import InputError
 from truckdyn.identify.inservice import (
     apply_parameters,
     estimate_transmissibility,
+    identifiability_flags,
     identify_vehicle,
     model_transmissibility,
     parameter_groups,
@@ -114,6 +115,26 @@ def test_h1_estimate_and_its_random_error_on_filtered_noise():
     assert 0.8 < float(np.mean(ratio)) < 1.25
     # |e|^2 / var is exponential with mean 1 for a complex Gaussian error: P(> 9) = 1e-4
     assert float(np.max(ratio)) < 9.0 * 2
+
+
+def test_identifiability_flags_on_a_known_covariance():
+    """Two nearly collinear sensitivity columns: (J^T J)^-1 has the correlation
+    -(a.b)/(|a||b|) ~ -1 in closed form; the worse determined one of the pair is held."""
+    a = np.array([1.0, 2.0, 3.0, 4.0])
+    b = a * 1.5 + np.array([1e-3, -1e-3, 2e-3, 0.0])
+    c = np.array([1.0, -1.0, 1.0, -1.0])
+    jac = 1e5 * np.column_stack([a, b, c])  # well determined, but p and q only together
+    cov = np.linalg.inv(jac.T @ jac)
+    flags = identifiability_flags(cov, ["p", "q", "r"])
+    assert len(flags) == 1
+    j, why = flags[0]
+    sd = np.sqrt(np.diag(cov))
+    assert j == (0 if sd[0] >= sd[1] else 1)
+    assert "correlation" in why and ("q" in why or "p" in why)
+    # large relative errors are flagged first, all at once
+    flags = identifiability_flags(np.diag([0.01, 0.36, 4.0]), ["p", "q", "r"])
+    assert [f[0] for f in flags] == [1, 2]
+    assert identifiability_flags(np.diag([0.01, 0.04]), ["p", "q"]) == []
 
 
 # ------------------------------------------------------------------------- vehicle

@@ -382,6 +382,29 @@ class VehicleIdentification:
                 "seconds": self.seconds, "notes": self.notes}
 
 
+def identifiability_flags(cov_log: np.ndarray, names: Sequence[str]) -> list[tuple[int, str]]:
+    """Parameters to hold, with the reason, from the covariance of ``log theta``: every one
+    whose relative standard error exceeds :data:`MAX_REL_STD`; failing that, of the pair with
+    the largest correlation above :data:`MAX_CORRELATION` in magnitude, the one with the larger
+    error (one at a time: the other may become well determined once it is held)."""
+    sd = np.sqrt(np.abs(np.diag(cov_log)))
+    bad = [(j, f"relative standard error {sd[j]:.2g} > {MAX_REL_STD:g}: the measured "
+            "responses barely depend on it") for j in range(len(names))
+           if not (sd[j] <= MAX_REL_STD)]
+    if bad:
+        return bad
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov_log / np.outer(sd, sd)
+    pairs = [(abs(corr[a, b]), a, b) for a in range(len(names))
+             for b in range(a + 1, len(names)) if abs(corr[a, b]) > MAX_CORRELATION]
+    if not pairs:
+        return []
+    _, a, b = max(pairs)
+    worse, other = (a, b) if sd[a] >= sd[b] else (b, a)
+    return [(worse, f"correlation {corr[a, b]:+.3f} with {names[other]}: only their "
+             "combination is identified")]
+
+
 def _residual_fn(s: LinearSystem, groups: Sequence[ParameterGroup], est: TransmissibilityEstimate,
                  speed: float, leakage: bool = True) -> Any:
     sig = np.sqrt(est.var / 2.0)
@@ -500,21 +523,7 @@ def identify_vehicle(model: VehicleModel, meas: Measurements,
         except np.linalg.LinAlgError:
             cov_log = s2 * np.linalg.pinv(jtj)
             cov_log[np.diag_indices_from(cov_log)] = np.inf
-        sd = np.sqrt(np.maximum(np.diag(cov_log), 0.0))
-        bad = [(j, f"relative standard error {sd[j]:.2g} > {MAX_REL_STD:g}: the measured "
-                "responses barely depend on it") for j in range(idx.size)
-               if not (sd[j] <= MAX_REL_STD)]
-        if not bad:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                corr = cov_log / np.outer(sd, sd)
-            pairs = [(abs(corr[a, b_]), a, b_) for a in range(idx.size)
-                     for b_ in range(a + 1, idx.size) if abs(corr[a, b_]) > MAX_CORRELATION]
-            if pairs:
-                _, a, b_ = max(pairs)
-                worse = a if sd[a] >= sd[b_] else b_
-                other = b_ if worse == a else a
-                bad = [(worse, f"correlation {corr[a, b_]:+.3f} with "
-                        f"{groups[idx[other]].name}: only their combination is identified")]
+        bad = identifiability_flags(cov_log, [groups[j].name for j in idx])
         if not bad:
             break
         for j, why in bad:
@@ -547,5 +556,5 @@ def identify_vehicle(model: VehicleModel, meas: Measurements,
 __all__ = ["DEFAULT_BAND", "DEFAULT_SEGMENT", "IdentifiedParameter", "ParameterGroup",
            "TransmissibilityEstimate", "VehicleIdentification", "apply_parameters",
            "default_references", "estimate_transmissibility", "expected_transmissibility",
-           "hann_kernel", "identify_vehicle",
+           "hann_kernel", "identifiability_flags", "identify_vehicle",
            "model_transmissibility", "parameter_groups", "scaled_kc"]
