@@ -118,17 +118,18 @@ def test_h1_estimate_and_its_random_error_on_filtered_noise():
 
 
 def test_identifiability_flags_on_a_known_covariance():
-    """Two nearly collinear sensitivity columns: (J^T J)^-1 has the correlation
-    -(a.b)/(|a||b|) ~ -1 in closed form; the worse determined one of the pair is held."""
+    """Two nearly collinear sensitivity columns: the covariance (J^T J)^-1 correlates them by
+    nearly -1 while both relative errors are small; the worse determined one is held."""
     a = np.array([1.0, 2.0, 3.0, 4.0])
     b = a * 1.5 + np.array([1e-3, -1e-3, 2e-3, 0.0])
     c = np.array([1.0, -1.0, 1.0, -1.0])
     jac = 1e5 * np.column_stack([a, b, c])  # well determined, but p and q only together
     cov = np.linalg.inv(jac.T @ jac)
+    sd = np.sqrt(np.diag(cov))
+    assert cov[0, 1] / (sd[0] * sd[1]) < -0.99 and sd.max() < 0.5
     flags = identifiability_flags(cov, ["p", "q", "r"])
     assert len(flags) == 1
     j, why = flags[0]
-    sd = np.sqrt(np.diag(cov))
     assert j == (0 if sd[0] >= sd[1] else 1)
     assert "correlation" in why and ("q" in why or "p" in why)
     # large relative errors are flagged first, all at once
