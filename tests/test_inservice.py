@@ -359,3 +359,12 @@ def test_csv_errors(tmp_path):
                  encoding="utf-8")
     with pytest.raises(InputError, match="constant speed"):
         read_measurements(p, m)
+
+
+def test_run_with_varying_speed_refused():
+    m = load_vehicle("quarter-truck")
+    prof = road_for_model(m, "C", 400.0, 1)
+    ds = simulate(m, prof, (np.array([0.0, 20.0]), np.array([10.0, 15.0])), duration=20.0,
+                  dt=1e-3)
+    with pytest.raises(InputError, match="constant speed"):
+        from_run(ds, m)

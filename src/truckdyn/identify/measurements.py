@@ -165,12 +165,19 @@ def from_run(ds: object, model: VehicleModel | LinearSystem, outputs: Sequence[s
         sig[n] = np.asarray(v, dtype=float)
     u = float(ds.attrs.get("speed_m_s", float("nan")))
     pos = np.asarray(ds["position"].values, dtype=float) if "position" in ds else None
+    t = np.asarray(ds.time.values, dtype=float)
+    if pos is not None and pos.size > 2:
+        v = np.diff(pos) / np.diff(t)
+        mean = float((pos[-1] - pos[0]) / (t[-1] - t[0]))
+        if not mean > 0.0 or (v.max() - v.min()) > SPEED_TOLERANCE * mean:
+            raise InputError(f"{source}: the speed varies from {v.min():.3g} to {v.max():.3g} "
+                             f"m/s; the identification needs a constant speed (within "
+                             f"{SPEED_TOLERANCE:.0%}): cut the record")
+        if not math.isfinite(u):
+            u = mean
     if not math.isfinite(u):
-        if pos is None:
-            raise InputError(f"{source}: the run has no constant speed and no position")
-        u = float((pos[-1] - pos[0]) / (ds.time.values[-1] - ds.time.values[0]))
-    return Measurements(time=np.asarray(ds.time.values, dtype=float), signals=sig, speed=u,
-                        position=pos, source=source)
+        raise InputError(f"{source}: the run has no constant speed and no position")
+    return Measurements(time=t, signals=sig, speed=u, position=pos, source=source)
 
 
 def read_measurements(path: str | os.PathLike[str], model: VehicleModel | LinearSystem,
