@@ -263,6 +263,12 @@ def test_road_class_c_recovered_1km():
     iri_true = iri(true_p, segment=None).overall
     iri_rec = iri(rec_p, segment=None).overall
     assert abs(iri_rec - iri_true) < 0.03 * iri_true
+    # the reported IRI: of the profile without its tapered ends
+    d = rec.to_dict()
+    x = np.arange(d["iri_from_m"], d["iri_to_m"] + 1e-9, rec.profile.dx)
+    iri_span = iri(RoadProfile(x0=float(x[0]), dx=rec.profile.dx,
+                               z=np.interp(x, prof.x, prof.z[0])), segment=None).overall
+    assert abs(d["tracks"][0]["iri_m_per_km"] - iri_span) < 0.03 * iri_span
     lo, hi = rec.resolved_band
     assert lo < 0.02 and hi > 2.83  # the IRI and ISO bands are resolved
     fs = 1.0 / rec_p.dx

@@ -65,8 +65,10 @@ class RoadReconstruction:
     """Result of :func:`reconstruct_road`: the ``profile`` (track elevations at the body CG
     positions), the estimated ``gd_n0`` (m^3) and its ISO class, the ``resolved_band``
     (cycles/m) and its temporal equivalent (Hz), the posterior standard deviation of the
-    profile within the resolved band (m), the noise RMS used per signal, and the fitted
-    signals (``fitted``, the model's response to the reconstructed road)."""
+    profile within the resolved band (m), the noise RMS used per signal, the fitted signals
+    (``fitted``, the model's response to the reconstructed road) and the length of the tapered
+    ends (``taper``, m; :meth:`trimmed` leaves them out, and the IRI of :meth:`to_dict` is that
+    of the trimmed profile)."""
 
     profile: RoadProfile
     gd_n0: float
@@ -81,20 +83,31 @@ class RoadReconstruction:
     fitted: dict[str, np.ndarray]
     seconds: float
     notes: list[str] = field(default_factory=list)
+    taper: float = 0.0
+
+    def trimmed(self) -> RoadProfile:
+        """The profile without the tapered ends (``taper`` m at each end; the whole profile
+        when that would leave less than half of it)."""
+        p = self.profile
+        k = round(self.taper / p.dx)
+        if k <= 0 or 2 * k > p.n // 2:
+            return p
+        return p.replace(z=p.z[:, k:p.n - k], x0=p.x0 + k * p.dx)
 
     def to_dict(self) -> dict[str, Any]:
         from truckdyn.road.iri import iri
 
+        tp = self.trimmed()
         tracks = []
-        for t in range(self.profile.n_tracks):
+        for t in range(tp.n_tracks):
             try:
-                val: float | None = float(iri(self.profile, track=t, segment=None).overall)
+                val: float | None = float(iri(tp, track=t, segment=None).overall)
             except InputError:
                 val = None
-            tracks.append({"track": t, "iri_m_per_km": val,
-                           "rms_m": float(np.std(self.profile.z[t]))})
+            tracks.append({"track": t, "iri_m_per_km": val, "rms_m": float(np.std(tp.z[t]))})
         return {"speed_m_s": self.speed, "length_m": float(self.profile.length),
                 "x0_m": float(self.profile.x0), "dx_m": float(self.profile.dx),
+                "iri_from_m": float(tp.x0), "iri_to_m": float(tp.x_end),
                 "gd_n0_m3": self.gd_n0, "iso_class": self.road_class,
                 "resolved_band_cycles_per_m": list(self.resolved_band),
                 "resolved_band_hz": list(self.resolved_band_hz),
@@ -215,7 +228,7 @@ def reconstruct_road(model: VehicleModel, meas: Measurements, waviness: float = 
         posterior_std=math.sqrt(max(post_var, 0.0)), noise=sig, speed=u,
         time=meas.time, measured={k: meas.signals[k] - np.mean(meas.signals[k]) for k in names},
         fitted={k: fitted[i] for i, k in enumerate(names)},
-        seconds=time.perf_counter() - t0, notes=notes)
+        seconds=time.perf_counter() - t0, notes=notes, taper=ntap * dt * u)
 
 
 def prior_shape(n: np.ndarray, waviness: float = 2.0) -> np.ndarray:
