@@ -297,15 +297,11 @@ def expected_transmissibility(s: LinearSystem, est: TransmissibilityEstimate, sp
     hx, hy = h[:, :nr, :], h[:, nr:, :]
     sxx = np.einsum("frt,f,fst->frs", hx, g, np.conj(hx))
     syx = np.einsum("fyt,f,fst->fys", hy, g, np.conj(hx))
-    out = np.empty(est.T.shape, dtype=complex)
-    for k, fk in enumerate(est.f):
-        lo = np.searchsorted(fg, fk - span * df)
-        hi = np.searchsorted(fg, fk + span * df, side="right")
-        w = hann_kernel((fg[lo:hi] - fk) / df)
-        sx = np.einsum("f,frs->rs", w, sxx[lo:hi])
-        sy = np.einsum("f,fys->ys", w, syx[lo:hi])
-        out[k] = sy @ np.linalg.inv(sx)
-    return out
+    b = (fg[None, :] - est.f[:, None]) / df
+    w = np.where(np.abs(b) <= span, hann_kernel(b), 0.0)  # (lines, grid)
+    sx = np.einsum("kf,frs->krs", w, sxx)
+    sy = np.einsum("kf,fys->kys", w, syx)
+    return sy @ np.linalg.inv(sx)  # type: ignore[no-any-return]
 
 
 def default_references(s: LinearSystem, names: Sequence[str]) -> list[str]:
