@@ -21,8 +21,11 @@ Domain Approach*, 2nd ed., ch. 9)
 
     V(theta) = sum_lines sum_y |T_y(f; theta) - T^_y(f)|^2 / E|T^_y - T_y|^2
 
-over the band's lines where the (multiple) coherence of ``y`` with the references is at least
-``min_coherence``, every second Welch line (the Hann window correlates neighbouring lines by
+where the model ``T_y(f; theta)`` is what the estimate converges to for the model
+(:func:`expected_transmissibility`: the model's cross-spectra smoothed by the Hann window's
+spectral window, which removes the leakage bias of delayed responses), over the band's lines
+where the (multiple) coherence of ``y`` with the references is at least ``min_coherence``,
+every second Welch line (the Hann window correlates neighbouring lines by
 -2/3, lines two apart by 1/6). It is solved by ``scipy.optimize.least_squares`` in
 ``log theta`` (positive parameters, relative steps). The covariance is the Gauss-Newton one,
 ``s^2 (J^T J)^-1`` with ``s^2 = max(1, V / (N - p))`` (a misfit larger than the stated random
@@ -38,10 +41,12 @@ elements (e.g. the spring's and the damper's share of a linearised axle) is the 
 Masses and geometry are known (the *known topology*); a nonlinear vehicle is replaced by its
 linear equivalent first (:func:`truckdyn.solve.statespace.frequency_model`).
 
-Identifiability: a parameter whose relative standard error exceeds :data:`MAX_REL_STD`, or whose
-correlation with another exceeds :data:`MAX_CORRELATION` in magnitude, is flagged
-(``identifiable = False`` with the reason), held at its nominal value and the others refitted,
-instead of being reported with a meaningless value.
+Identifiability: a parameter is flagged (``identifiable = False`` with the reason) and held at
+its nominal value, the others being refitted, instead of being reported with a meaningless
+value, when the exact transmissibilities ``H_y H_x^-1`` do not determine it (relative standard
+error above :data:`MAX_REL_STD` from their Jacobian at the nominal values, before the fit), or
+when after the fit its relative standard error exceeds :data:`MAX_REL_STD` or its correlation
+with another exceeds :data:`MAX_CORRELATION` in magnitude (:func:`identifiability_flags`).
 """
 
 from __future__ import annotations
