@@ -12,12 +12,13 @@ eliminates ``Z``:
     Y(f) = T(f; theta) X(f),       T = H_y H_x^-1.
 
 ``T`` is estimated from the record by the H1 estimator ``T^ = S_yx S_xx^-1`` on Welch-averaged
-cross-spectra (Hann windows, 50 % overlap; Bendat & Piersol, *Random Data*, 4th ed., ch. 7 and
-9), with the random error of each line ``E|T^ - T|^2 = S_nn [S_xx^-1]_ii / n_d`` (``S_nn`` the
+cross-spectra (Hann windows, 50 % overlap; Bendat & Piersol, *Random Data*, 4th ed., Wiley 2010: the
+estimates of frequency-response functions and their statistical errors), with the random
+error of each line ``E|T^ - T|^2 = S_nn [S_xx^-1]_ii / n_d`` (``S_nn`` the
 part of ``S_yy`` not coherent with the references, ``n_d`` the number of independent averages).
 The parameters minimise the weighted frequency-domain output error (Ljung, *System
-Identification*, 2nd ed., sec. 7.7; Pintelon & Schoukens, *System Identification: A Frequency
-Domain Approach*, 2nd ed., ch. 9)
+Identification*, 2nd ed., 1999, prediction-error methods in the frequency domain; Pintelon &
+Schoukens, *System Identification: A Frequency Domain Approach*, 2nd ed., 2012)
 
     V(theta) = sum_lines sum_y |T_y(f; theta) - T^_y(f)|^2 / E|T^_y - T_y|^2
 
@@ -29,7 +30,7 @@ every second Welch line (the Hann window correlates neighbouring lines by
 -2/3, lines two apart by 1/6). It is solved by ``scipy.optimize.least_squares`` in
 ``log theta`` (positive parameters, relative steps). The covariance is the Gauss-Newton one,
 ``s^2 (J^T J)^-1`` with ``s^2 = max(1, V / (N - p))`` (a misfit larger than the stated random
-error widens the uncertainty; Seber & Wild, *Nonlinear Regression*, sec. 2.1), mapped to
+error widens the uncertainty; Seber & Wild, *Nonlinear Regression*, 1989, ch. 2), mapped to
 ``theta`` by the delta method.
 
 Parameters are groups of element constants (:func:`parameter_groups`): per axle the
@@ -287,7 +288,8 @@ def expected_transmissibility(s: LinearSystem, est: TransmissibilityEstimate, sp
     system ``s`` driven by an ISO road (``G_d ~ n^-waviness``, level immaterial): the ratio of
     the model's cross-spectra smoothed by the Hann spectral window, ``(K * S_yx)(K * S_xx)^-1``.
     It differs from ``H_y H_x^-1`` by the leakage of the finite segments, notably for delayed
-    responses (the rear axle's to the front axle's road; Bendat & Piersol, sec. 9.1.4)."""
+    responses (the rear axle's to the front axle's road: the time-delay bias of cross-spectral
+    estimates, Bendat & Piersol)."""
     from truckdyn.solve.frequency import frequency_response
 
     df = est.resolution
