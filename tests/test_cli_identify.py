@@ -103,3 +103,26 @@ def test_bad_input_one_line_exit_2(capsys, csv_data, args, words):
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and words in lines[0], err
+
+
+def test_help_states_units_and_example(capsys):
+    import re
+
+    for cmd in (["identify", "vehicle"], ["identify", "road"]):
+        code, out, _ = run(capsys, *cmd, "--help")
+        assert code == 0
+        text = " ".join(re.sub(r"[│╭╮╰╯─]", " ", out).split())
+        tail = text.split(" --speed ", 1)[1][:400]
+        assert "plain number is in m/s" in tail
+        assert "Example:" in text
+
+
+def test_output_into_a_folder_refused_before_work(capsys, csv_data, tmp_path):
+    path, _ = csv_data
+    folder = tmp_path / "a_folder"
+    folder.mkdir()
+    for cmd, opt in ((["identify", "vehicle"], "--out"), (["identify", "road"], "--out"),
+                     (["identify", "road"], "--report")):
+        code, _, err = run(capsys, *cmd, VEHICLE, str(path), opt, str(folder))
+        assert code == 2 and opt in err and "folder" in err and len(err.strip().splitlines()) == 1
+    assert list(folder.iterdir()) == []
