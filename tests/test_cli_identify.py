@@ -93,6 +93,7 @@ def test_identify_from_run_netcdf(capsys, tmp_path):
     (["vehicle", VEHICLE, "{csv}", "--out", "x.txt"], "--out"),
     (["vehicle", VEHICLE, "{csv}", "--columns", "accel:cg"], "--columns"),
     (["road", VEHICLE, "{csv}", "--noise", "accel:cg"], "--noise"),
+    (["road", VEHICLE, "{csv}", "--noise", "accel:cg=0.1"], "not a measured signal"),
     (["road", VEHICLE, "{csv}", "--identified", "{csv}"], "--identified"),
     (["road", VEHICLE, "{csv}", "--gd", "-1"], "--gd"),
 ])

@@ -87,6 +87,10 @@ class Measurements:
         object.__setattr__(self, "time", t)
         object.__setattr__(self, "signals", sig)
         object.__setattr__(self, "speed", u)
+        for k in self.noise:
+            if k not in sig:
+                raise InputError(f"{where}: noise of {k!r}: not a measured signal (measured: "
+                                 f"{', '.join(sig)})")
         object.__setattr__(self, "noise", {str(k): float(v) for k, v in self.noise.items()})
 
     @property
@@ -226,8 +230,6 @@ def read_measurements(path: str | os.PathLike[str], model: VehicleModel | Linear
                              f"m/s; the identification needs a constant speed (within "
                              f"{SPEED_TOLERANCE:.0%}): cut the record")
         u = mean
-    if noise:
-        _check_names(list(noise), known, f"{p}: noise")
     return Measurements(time=tab["time"], signals={n: tab[n] for n in names}, speed=float(u),
                         position=tab.get("position"), source=str(p), noise=dict(noise or {}))
 
