@@ -28,7 +28,7 @@ from truckdyn.vehicle import load_vehicle
 from truckdyn.vehicle.library import library_names
 
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
-from specialised_kernel import capture_engine_call, fresh_outputs, specialise  # noqa: E402
+from specialised_kernel import capture_engine_call, fresh_outputs, specialise
 
 SPEED = 60 / 3.6
 DURATION = 60.0
@@ -64,14 +64,15 @@ def main() -> None:
             return simulate(m, road, SPEED, duration=DURATION, dt=dt, output_dt=4e-3)
 
         run()
-        args, kw = capture_engine_call(m, run)
+        args, _kw = capture_engine_call(m, run)
         vm, rd, _sd, _ms, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
         mod = specialise(m)
+        sargs = (vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0)
         out_s = fresh_outputs(out)
-        mod.integrate(vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0, out_s)
+        mod.integrate(*sargs, out_s)
         t_gen = best(lambda args=args: engine.integrate(*args[:-1], fresh_outputs(args[-1])))
-        t_spec = best(lambda: mod.integrate(vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0,
-                                            qd0, fresh_outputs(out)))
+        t_spec = best(lambda mod=mod, sargs=sargs, out=out: mod.integrate(
+            *sargs, fresh_outputs(out)))
         t_sim = best(run)
         out_g = fresh_outputs(out)
         engine.integrate(*args[:-1], out_g)
