@@ -20,8 +20,8 @@ from functools import lru_cache
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
-_DEPS = ["components", "solve/engine.py", "rig/drive.py", "structure/kernels.py",
-         "structure/data.py"]
+_DEPS = ["components", "control/kernels.py", "solve/engine.py", "rig/drive.py",
+         "structure/kernels.py", "structure/data.py"]
 
 
 @lru_cache(maxsize=1)

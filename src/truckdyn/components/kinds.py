@@ -19,3 +19,8 @@ AIR_SPRING = 25
 POINT_TIRE = 40
 
 LINEARIZED = 60
+
+# controlled elements (their command is written by the controllers of the engine)
+VARIABLE_DAMPER = 6
+FORCE_ACTUATOR = 7
+IDEAL_ACTUATOR = 8

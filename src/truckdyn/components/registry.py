@@ -46,6 +46,7 @@ MODEL_MODULES = (
     "truckdyn.components.air_spring",
     "truckdyn.components.tires",
     "truckdyn.components.linearized",
+    "truckdyn.components.controlled",
 )
 
 #: the families and what they are

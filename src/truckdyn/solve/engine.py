@@ -11,7 +11,8 @@ carry flexible structures (bridges, pavements; :class:`truckdyn.structure.data.S
 their modal coordinates ``eta`` are integrated in the same loop. The equations of motion are
 
     q'' = a0 - sum_e H_e F_e(x_e, x_e', s_e),     x_e = x_e^0 + g_e . q - (r_c + w_c)(t),
-    s_e'  = sigma_e(x_e, x_e', s_e),
+    s_e'  = sigma_e(x_e, x_e', s_e),           u_a = kappa_a(F_d,a, v_r,a),
+    F_d,a = g_q,a . q + g_v,a . q' + g_a,a . q'',
     eta'' = sum_c phi(X_c, Y_c) F_c + f_nl(eta) - D eta' - Omega^2 eta,
     w_c = phi(X_c, Y_c) . eta,     w_c' = phi . eta' + u_c (d phi/dx) . eta,
 
@@ -20,7 +21,10 @@ element force (tension positive), ``r_c`` the road profile and ``w_c`` the struc
 (upward positive) under contact ``c`` at road position ``X_c = X_v(t) + offset_c`` of its
 vehicle ``v`` and lateral position ``Y_c``, ``F_c`` the force of the tyre on that contact
 (negative when it presses down, so it loads the structure downward), ``s_e`` the element's
-internal states, ``phi`` the structure's mass-normalised mode shapes (zero on rigid road). They
+internal states, ``phi`` the structure's mass-normalised mode shapes (zero on rigid road), and
+``u_a`` the command a controller writes into its controlled element's row (a damping
+coefficient or a force, from the desired force ``F_d,a`` and the damper's relative velocity
+``v_r,a``; :mod:`truckdyn.control.kernels`). They
 are integrated with the classical fourth-order Runge-Kutta method at a fixed step ``dt``; the
 road is sampled at the stage times exactly (the profile is linear between its points), so the
 kinks of lift-off, bilinear dampers and hysteresis reversals cost accuracy only locally. Road
@@ -42,6 +46,7 @@ from numba import njit
 from truckdyn import _jitcache
 from truckdyn.components.base import MAXSTATE
 from truckdyn.components.kernels import NO_NRT, element_eval_at
+from truckdyn.control.kernels import ControlData, continuous_commands, sampled_commands
 from truckdyn.solve.etd import ModalStep, no_modal_step
 from truckdyn.structure.data import StructureData, empty_structure_data
 from truckdyn.structure.kernels import foundation_forces, shapes_at
@@ -105,16 +110,18 @@ class Outputs(NamedTuple):
     eta: np.ndarray  # (nrec, n_modes) modal coordinates of the structures (or (nrec, 0))
     etad: np.ndarray  # (nrec, n_modes) their rates
     status: np.ndarray
+    cmd: np.ndarray  # (nrec, n_actuators) commands of the controlled elements (N or N s/m)
+    pw: np.ndarray  # (nrec, n_actuators) power they absorb, F v (W; negative: supplied)
 
 
 def make_outputs(nrec: int, n: int, ne: int, nc: int, nm: int = 0,
-                 dtype: str = "float64") -> Outputs:
-    """Zeroed output arrays of a run recording ``nrec`` rows."""
+                 dtype: str = "float64", na: int = 0) -> Outputs:
+    """Zeroed output arrays of a run recording ``nrec`` rows (``na`` actuators)."""
     d = np.dtype(dtype)
     return Outputs(np.zeros((nrec, n), d), np.zeros((nrec, n), d), np.zeros((nrec, n), d),
                    np.zeros((nrec, ne), d), np.zeros((nrec, ne), d), np.zeros((nrec, nc), d),
                    np.zeros((1, 1), d), np.zeros((nrec, nm), d), np.zeros((nrec, nm), d),
-                   np.zeros(3, dtype=np.int64))
+                   np.zeros(3, dtype=np.int64), np.zeros((nrec, na), d), np.zeros((nrec, na), d))
 
 
 def still_road(nc: int, nsteps: int) -> RoadData:
@@ -147,10 +154,10 @@ def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
-         hk: int, vm: EngineModel, rd: RoadData, sd: StructureData, zr: np.ndarray,
-         zrd: np.ndarray, phi: np.ndarray, dphi: np.ndarray, on: np.ndarray, gen: np.ndarray,
-         qdd: np.ndarray, dst: np.ndarray, etadd: np.ndarray, xe: np.ndarray,
-         fe: np.ndarray) -> None:
+         hk: int, vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
+         zr: np.ndarray, zrd: np.ndarray, phi: np.ndarray, dphi: np.ndarray, on: np.ndarray,
+         gen: np.ndarray, qdd: np.ndarray, dst: np.ndarray, etadd: np.ndarray, xe: np.ndarray,
+         fe: np.ndarray, ve: np.ndarray) -> None:
     n = q.shape[0] - 1  # the last slot is the padding sink (always zero in q, qd)
     ne = vm.kind.shape[0]
     nm = eta.shape[0]
@@ -178,6 +185,8 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         qdd[i] = vm.a0[i]
     for m in range(nm):
         gen[m] = 0.0
+    if ctl.el.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
+        continuous_commands(ctl, q, qd, vm.par)
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
@@ -191,6 +200,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
             x -= zr[r]
             v -= zrd[r]
         xe[e] = x
+        ve[e] = v
         f = element_eval_at(vm.kind[e], vm.par, e, x, v, st, vm.soff[e], dst)
         fe[e] = f
         for k in range(wh):
@@ -216,17 +226,20 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, nstate: int,
-              s_init: np.ndarray, dt: float, nsteps: int, rec_every: int, q_init: np.ndarray,
-              qd_init: np.ndarray, out: Outputs) -> None:
+def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
+              ms: ModalStep, nstate: int, s_init: np.ndarray, dt: float, nsteps: int,
+              rec_every: int, q_init: np.ndarray, qd_init: np.ndarray, out: Outputs) -> None:
     """Integrate ``nsteps`` steps; record every ``rec_every`` steps (see module docstring).
 
     The vehicles' coordinates and element states by the classical RK4; the structures' modes
     by ETDRK4 with their exact propagators (``ms``, :func:`truckdyn.solve.etd.modal_step` for
     ``dt``; the same stages), so no mode limits the step, or by RK4 for a structure with a full
-    damping block (``ms.etd == 0``). ``rd.pos``/``rd.spd`` are the vehicles' reference positions
-    (m) and ground speeds (m/s) at the half-step times ``k dt / 2``, ``k = 0 .. 2 nsteps``. The
-    structures start at rest.
+    damping block (``ms.etd == 0``). The controllers ``ctl`` (:mod:`truckdyn.control.kernels`)
+    write their elements' commands into ``vm.par``: continuous ones at every stage, sampled ones
+    at the start of the steps they are due (their acceleration sensor reads the end stage of
+    the previous step), held over the step. ``rd.pos``/``rd.spd`` are the vehicles' reference
+    positions (m) and ground speeds (m/s) at the half-step times ``k dt / 2``,
+    ``k = 0 .. 2 nsteps``. The structures start at rest.
     Outputs are filled row by row; ``out.status`` receives ``[code, step, element]`` (code 1: a
     force became non-finite, or a coordinate left +-10 m (rad) or its rate +-1000 m/s, at that
     step; element ``ne + j`` names coordinate ``j``).
@@ -275,6 +288,8 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
     zrd = np.empty(nin)
     xe = np.empty(ne)
     fe = np.empty(ne)
+    ve = np.empty(ne)
+    na = ctl.el.shape[0]
     h = dt
     rec = 0
     status = out.status
@@ -283,8 +298,10 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
     status[2] = -1
     for step in range(nsteps + 1):
         hk = 2 * step
-        _rhs(q, qd, st, eta, etad, hk, vm, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1, ea1,
-             xe, fe)
+        if na > 0:
+            sampled_commands(ctl, step, q, qd, a4, vm.par)
+        _rhs(q, qd, st, eta, etad, hk, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1,
+             ea1, xe, fe, ve)
         if step % rec_every == 0:
             bad = -1
             for e in range(ne):
@@ -315,6 +332,10 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
                 out.f[rec, e] = fe[e]
             for i in range(nin):
                 out.r[rec, i] = zr[i]
+            for a in range(na):
+                e = ctl.el[a]
+                out.cmd[rec, a] = vm.par[e, 0]
+                out.pw[rec, a] = fe[e] * ve[e]
             for m in range(nm):
                 out.eta[rec, m] = eta[m]
                 out.etad[rec, m] = etad[m]
@@ -339,8 +360,8 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
                 ev2[m] = etad[m] + 0.5 * h * ea1[m]
             eta_a[m] = et[m]
             etad_a[m] = ev2[m]
-        _rhs(qt, v2, stt, et, ev2, hk + 1, vm, rd, sd, zr, zrd, phi, dphi, on, gen, a2, d2,
-             ea2, xe, fe)
+        _rhs(qt, v2, stt, et, ev2, hk + 1, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a2,
+             d2, ea2, xe, fe, ve)
         # stage 3: y + h/2 k2
         for j in range(n):
             qt[j] = q[j] + 0.5 * h * v2[j]
@@ -354,8 +375,8 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
             else:
                 et[m] = eta[m] + 0.5 * h * ev2[m]
                 ev3[m] = etad[m] + 0.5 * h * ea2[m]
-        _rhs(qt, v3, stt, et, ev3, hk + 1, vm, rd, sd, zr, zrd, phi, dphi, on, gen, a3, d3,
-             ea3, xe, fe)
+        _rhs(qt, v3, stt, et, ev3, hk + 1, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a3,
+             d3, ea3, xe, fe, ve)
         # stage 4: y + h k3
         for j in range(n):
             qt[j] = q[j] + h * v3[j]
@@ -370,8 +391,8 @@ def integrate(vm: EngineModel, rd: RoadData, sd: StructureData, ms: ModalStep, n
             else:
                 et[m] = eta[m] + h * ev3[m]
                 ev4[m] = etad[m] + h * ea3[m]
-        _rhs(qt, v4, stt, et, ev4, hk + 2, vm, rd, sd, zr, zrd, phi, dphi, on, gen, a4, d4,
-             ea4, xe, fe)
+        _rhs(qt, v4, stt, et, ev4, hk + 2, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a4,
+             d4, ea4, xe, fe, ve)
         for j in range(n):
             q[j] += h / 6.0 * (qd[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])
             qd[j] += h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])

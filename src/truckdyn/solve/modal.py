@@ -115,7 +115,14 @@ def modes(model: VehicleModel | LinearSystem) -> list[Mode]:
 def undamped_modes(model: VehicleModel | LinearSystem) -> list[Mode]:
     """Undamped modes ``K phi = w^2 M phi`` (damping ratio 0), sorted by frequency."""
     s = as_system(model)
-    w2, vec = eigh(s.K, s.M)
+    if np.allclose(s.K, s.K.T, rtol=0.0, atol=1e-12 * float(np.max(np.abs(s.K)))):
+        w2, vec = eigh(s.K, s.M)
+    else:  # position feedback of a controller (LQR): K is not symmetric
+        from scipy.linalg import eig
+
+        w2c, vec = eig(s.K, s.M)
+        order = np.argsort(w2c.real)
+        w2, vec = w2c.real[order], vec[:, order]
     out = []
     for i in range(w2.size):
         phi = _normalise(vec[:, i].astype(complex), s.M)

@@ -376,8 +376,11 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     else:
         sd = engine.NO_STRUCTURE
         ms = engine.NO_MODAL_STEP
+    from truckdyn.control.pack import control_data
+
+    ctl = control_data(models, float(dt))
     out = engine.make_outputs(nrec, n, ne, len(contacts), int(sd.omega.shape[0]),
-                              output_dtype)
+                              output_dtype, int(ctl.el.shape[0]))
     veh = np.concatenate([np.full(len(m.contacts), i, dtype=np.int64)
                           for i, m in enumerate(models)])
     lat = np.concatenate([np.array([r.lateral + c.lateral for c in r.model.contacts])
@@ -387,7 +390,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
                          pos=np.ascontiguousarray(np.array(pos_all)),
                          spd=np.ascontiguousarray(np.array(spd_all)), veh=veh,
                          lat=np.ascontiguousarray(lat, dtype=float))
-    engine.integrate(vm, rd, sd, ms, nstate, s_init, float(dt), int(nsteps), int(rec_every),
+    engine.integrate(vm, ctl, rd, sd, ms, nstate, s_init, float(dt), int(nsteps), int(rec_every),
                      np.zeros(n), np.zeros(n), out)
     status = out.status
     if status[0] != engine.OK:
@@ -401,7 +404,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     t = np.arange(nrec) * (rec_every * dt)
     struct_vars = _structure_vars(structures, out.eta, output_dtype)
     datasets = []
-    jq = je = jc = 0
+    jq = je = jc = ja = 0
     for i, (r, (u, _)) in enumerate(zip(runs, speeds, strict=True)):
         m = r.model
         nq, nel, ncn = m.n_dof, len(m.elements), len(m.contacts)
@@ -409,6 +412,12 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
                 "position": pos_all[i][:: 2 * rec_every]}
         extra = (_structure_extra(structures, struct_vars, m, pos_all[i][:: 2 * rec_every],
                                   r.lateral) if structures else None)
+        if m.controls:
+            from truckdyn.control.outputs import control_extra
+
+            nac = len(m.controls)
+            extra = control_extra(m, out.cmd[:, ja:ja + nac], out.pw[:, ja:ja + nac], extra)
+            ja += nac
         ds = build_dataset(m, profile, t, out.q[:, jq:jq + nq], out.qd[:, jq:jq + nq],
                            out.qdd[:, jq:jq + nq], out.x[:, je:je + nel],
                            out.f[:, je:je + nel], out.r[:, jc:jc + ncn], meta, extra)

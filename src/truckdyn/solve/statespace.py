@@ -68,15 +68,22 @@ def _describe(e: ModelElement) -> str:
 
 
 def nonlinear_elements(model: VehicleModel) -> list[str]:
-    """One line per element that is not linear (empty for a linear vehicle)."""
-    return [_describe(e) for e in model.elements if element_kc(e) is None]
+    """One line per element (or controller, :mod:`truckdyn.control`) that is not linear
+    (empty for a linear vehicle)."""
+    from truckdyn.control.build import nonlinear_controls
+
+    return ([_describe(e) for e in model.elements if element_kc(e) is None]
+            + nonlinear_controls(model))
 
 
 def require_linear(model: VehicleModel) -> None:
     """Raise :class:`InputError` naming the first nonlinear element of ``model``."""
     bad = nonlinear_elements(model)
     if bad:
-        others = [e.name for e in model.elements if element_kc(e) is None][1:]
+        from truckdyn.control.build import nonlinear_controls
+
+        others = ([e.name for e in model.elements if element_kc(e) is None]
+                  + [ln.split(" is ")[0] for ln in nonlinear_controls(model)])[1:]
         more = f" (also {', '.join(others)})" if others else ""
         raise InputError(f"vehicle '{model.name}': {bad[0]}{more}; the frequency domain needs a "
                          "linear vehicle: use its -linear variant or linearise it (--linear, or "
@@ -135,7 +142,9 @@ class LinearSystem:
     ``M``, ``K``, ``C``: (n, n); ``Kr``, ``Cr``: (n, n_contacts); ``G``: element rows
     (n_elements, n); ``k``, ``c``: element stiffness and damping; ``contact``: the contact
     index of each element (-1 if none); ``f_static``: static element forces (N, tension
-    positive).
+    positive); ``Fq``, ``Fv``: (n_elements, n) the linear controllers' feedback, element
+    ``e``'s force gaining ``Fq[e] . q + Fv[e] . q'`` (:mod:`truckdyn.control`; ``K`` and ``C``
+    include ``G^T Fq`` and ``G^T Fv``, no longer symmetric then).
     """
 
     name: str
@@ -157,6 +166,8 @@ class LinearSystem:
     axles: list[str]
     static_loads: dict[str, float]
     track_width: float | None
+    Fq: np.ndarray | None = None
+    Fv: np.ndarray | None = None
 
     @property
     def n_dof(self) -> int:
@@ -180,6 +191,13 @@ def linear_system(model: VehicleModel) -> LinearSystem:
     c = np.array([v[1] for v in kc])  # type: ignore[index]
     kmat = gm.T @ (k[:, None] * gm)
     cmat = gm.T @ (c[:, None] * gm)
+    fq = fv = None
+    if model.controls:
+        from truckdyn.control.build import control_force_rows
+
+        fq, fv = control_force_rows(model)
+        kmat = kmat + gm.T @ fq
+        cmat = cmat + gm.T @ fv
     kr = np.zeros((n, nc))
     cr = np.zeros((n, nc))
     cont = np.array([e.contact for e in model.elements], dtype=np.int64)
@@ -196,7 +214,7 @@ def linear_system(model: VehicleModel) -> LinearSystem:
                         k=k, c=c, contact=cont, f_static=fs, elements=list(model.elements),
                         contacts=list(model.contacts), points=dict(model.points),
                         axles=list(model.axles), static_loads=dict(model.static_loads),
-                        track_width=None if tw is None else float(tw))
+                        track_width=None if tw is None else float(tw), Fq=fq, Fv=fv)
 
 
 def as_system(model: VehicleModel | LinearSystem) -> LinearSystem:
@@ -258,6 +276,9 @@ def output_matrices(model: VehicleModel | LinearSystem,
                 sign = -1.0 if kind == "tire_force" else 1.0
                 yq[r] = sign * s.k[i] * s.G[i]
                 yv[r] = sign * s.c[i] * s.G[i]
+                if s.Fq is not None and s.Fv is not None:
+                    yq[r] += sign * s.Fq[i]
+                    yv[r] += sign * s.Fv[i]
                 if ci >= 0:
                     yr[r, ci] = -sign * s.k[i]
                     yrd[r, ci] = -sign * s.c[i]

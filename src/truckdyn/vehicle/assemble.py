@@ -101,7 +101,9 @@ def _finish(b: ModelBuilder, cfg: VehicleConfig) -> VehicleModel:
         return add_rows(*terms)
 
     mass, weight = b.mass_and_weight(len(names), reduced)
-    elements = [replace(e, row=reduced(e.row)) for e in b.elements]
+    elements = [replace(e, row=reduced(e.row),
+                        mount=None if e.mount is None else reduced(e.mount))
+                for e in b.elements]
     points = {k: reduced(r) for k, r in b.points.items()}
     couplings = None
     if b.constraints:
@@ -142,6 +144,10 @@ def _finish(b: ModelBuilder, cfg: VehicleConfig) -> VehicleModel:
             raise InputError(f"units[{i}].coupling.kingpin_x: the kingpin load is {load:.4g} N "
                              "at rest: the semitrailer would lift off the fifth wheel (move "
                              "the kingpin or the payload)")
+    if cfg.control:
+        from truckdyn.control.build import attach_controls
+
+        attach_controls(model, cfg.control)
     return model
 
 

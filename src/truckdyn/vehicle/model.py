@@ -26,7 +26,7 @@ NNZ = 8
 
 #: element roles (what an element is in the vehicle)
 ROLES = ("spring", "damper", "tire", "antiroll", "coupling", "seat_spring", "seat_damper",
-         "cab_spring", "cab_damper")
+         "cab_spring", "cab_damper", "actuator")
 
 
 @dataclass
@@ -44,6 +44,9 @@ class ModelElement:
     #: internal state at rest set by the static equilibrium (an air spring charged by its
     #: levelling valve to carry its load at ride height); None: ``component.initial_state``
     charge: np.ndarray | None = None
+    #: row of the vertical motion of the element's upper mount (suspension dampers; what a
+    #: controller's body sensor measures, :mod:`truckdyn.control`)
+    mount: dict[int, float] | None = None
 
     def rest_state(self, x: float) -> np.ndarray:
         """Internal state of the element at rest at deflection ``x``."""
@@ -107,6 +110,8 @@ class VehicleModel:
     couplings: CouplingLoads | None = None
     #: static constraint forces by name (kingpin loads, N), set by :meth:`equilibrium`
     coupling_static: dict[str, float] = field(default_factory=dict)
+    #: the actuators of the ``[[control]]`` entries (:class:`truckdyn.control.build.Actuator`)
+    controls: list[Any] = field(default_factory=list)
 
     def with_elements(self, elements: list[ModelElement], name: str | None = None,
                       meta: dict[str, Any] | None = None) -> VehicleModel:
@@ -116,12 +121,17 @@ class VehicleModel:
             mass=self.mass.copy(), weight=self.weight.copy(), elements=list(elements),
             contacts=list(self.contacts), points=dict(self.points), axles=list(self.axles),
             meta={**self.meta, **(meta or {})}, couplings=self.couplings)
+        from truckdyn.control.build import kept_controls
+
+        out.controls = kept_controls(self.controls, out.elements)
         out.equilibrium()
         return out
 
     def is_linear(self) -> bool:
-        """True when every element is linear (lift-off of tyres aside)."""
-        return all(e.component.is_linear() for e in self.elements)
+        """True when every element is linear (lift-off of tyres aside) and so is every
+        controller (:mod:`truckdyn.control`)."""
+        return (all(e.component.is_linear() for e in self.elements)
+                and all(a.linear for a in self.controls))
 
     # ----------------------------------------------------------------- arrays for the kernel
     @property

@@ -35,6 +35,8 @@ TABLES: list[tuple[str, type[BaseModel], str]] = [
     ("[cab]", S.Cab, "a cab on mounts"),
     ("cab.mounts[]", S.CabMount, "one cab mount"),
     ("[seat]", S.Seat, "the driver seat"),
+    ("[[control]]", S.Control, "semi-active and active suspension controllers"),
+    ("control[].limits", S.Limits, "what a controlled device can do"),
 ]
 
 

@@ -27,6 +27,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
+from truckdyn.control.schema import Control, Limits
 from truckdyn.units import to_si
 
 
@@ -47,6 +48,9 @@ Length = Annotated[float, _q("m"), _unit("m")]
 PositiveLength = Annotated[float, _q("m"), _unit("m", gt=0)]
 RollStiffness = Annotated[float, _q("N*m/rad"), _unit("N m/rad", gt=0)]
 Component = dict[str, Any]
+
+
+__all__ = ["Control", "Limits"]  # the [[control]] tables (truckdyn.control.schema)
 
 
 class _Strict(BaseModel):
@@ -257,6 +261,8 @@ class VehicleConfig(_Strict):
     groups: list[BeamGroup] = Field(default_factory=list, description="axle groups")
     seat: Seat | None = Field(None, description="driver seat")
     cab: Cab | None = Field(None, description="cab on mounts")
+    control: list[Control] = Field(default_factory=list, description="semi-active and active "
+                                   "suspension controllers ([[control]])")
 
     @model_validator(mode="after")
     def _check(self) -> VehicleConfig:

@@ -222,6 +222,8 @@ def _elements(b: ModelBuilder, a: Any, where: str,
                                (bottom(role, side, xs[role], sy * ts), -1.0))
                 b.add_element(f"{tag}.{role}{k}", role, comp, row, a.name, side,
                               unit=a.unit)
+                if role == "damper":
+                    b.elements[-1].mount = top(role, side, xs[role], sy * ts)
     if s.roll_stiffness is not None:
         from truckdyn.components.springs import LinearSpring
 

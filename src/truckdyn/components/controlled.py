@@ -1,0 +1,302 @@
+"""Controlled force elements: a semi-active variable damper and an active force actuator.
+
+Their force follows a **command** that the controllers of the engine write into slot
+:data:`COMMAND_SLOT` of the element's packed row (:mod:`truckdyn.control`); the ``command``
+parameter is the value the element holds when nothing writes it (a passive setting). Each has
+one internal state, the command after a first-order lag of time constant ``lag`` (the valve or
+current response of a semi-active damper, the bandwidth of an actuator,
+``lag = 1 / (2 pi f_bandwidth)``): ``s' = (u - s) / lag``; with ``lag = 0`` the command acts at
+once and the state is not used (its rate is zero).
+
+* :class:`VariableDamper` (``model = "variable"``): an ideal continuously variable damper,
+  ``F = c v`` (N, tension positive, ``v`` the extension rate) with the coefficient
+  ``c = clip(s, c_min, c_max)`` (N s/m). With ``c_min >= 0`` it only dissipates: ``F v = c v^2
+  >= 0`` (Karnopp, Crosby & Harwood, "Vibration control using semi-active force generators",
+  J. Eng. Ind. 96 (1974) 619-626).
+* :class:`ForceActuator` (``model = "actuator"``): an active force generator ``F = clip(s,
+  -f_max, f_max)`` (N, tension positive: the body is pulled down, the axle up), in parallel with
+  the passive suspension. With ``f_max = inf`` and ``lag = 0`` it is the ideal actuator of
+  linear control theory (its force is the command, linear in the states fed back).
+* :class:`IdealActuator` (``model = "ideal-actuator"``): that ideal actuator without state
+  (``F = command``), what a ``[[control]]`` entry without ``limits`` uses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit
+
+from truckdyn.components import kinds as K
+from truckdyn.components import registry
+from truckdyn.components.base import (
+    V_MAX,
+    ElementBase,
+    Linearization,
+    memoryless_linearization,
+    pack,
+)
+from truckdyn.components.registry import Param, register
+from truckdyn.errors import InputError
+
+#: slot of the packed row that holds the command (every controlled element)
+COMMAND_SLOT = 0
+
+
+def _check(name: str, value: float, allow_inf: bool = False) -> float:
+    v = float(value)
+    if math.isnan(v) or v < 0 or (not allow_inf and not math.isfinite(v)):
+        raise InputError(f"{name}: must be {'' if allow_inf else 'finite and '}>= 0, "
+                         f"got {value!r}")
+    return v
+
+
+def _lag_row(lag: float) -> tuple[float, float]:
+    return lag, (1.0 / lag if lag > 0 else 0.0)
+
+
+# --------------------------------------------------------------------------------------------
+# variable damper (semi-active)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def variable_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
+                       ds: np.ndarray) -> float:
+    """``p = [command, c_min, c_max, lag, 1/lag]``: ``F = clip(c, c_min, c_max) v``."""
+    if p[e, 3] > 0.0:
+        c = s[o]
+        ds[o] = (p[e, 0] - c) * p[e, 4]
+    else:
+        c = p[e, 0]
+        ds[o] = 0.0
+    if c < p[e, 1]:
+        c = p[e, 1]
+    elif c > p[e, 2]:
+        c = p[e, 2]
+    return c * v
+
+
+@dataclass(frozen=True)
+class VariableDamper(ElementBase):
+    """Semi-active damper of variable coefficient (see the module docstring)."""
+
+    c_min: float
+    c_max: float
+    lag: float = 0.0
+    command: float = math.nan  # default: c_min
+
+    kind: ClassVar[int] = K.VARIABLE_DAMPER
+    n_states: ClassVar[int] = 1
+    model: ClassVar[str] = "variable"
+
+    def __post_init__(self) -> None:
+        lo = _check("c_min", self.c_min)
+        hi = _check("c_max", self.c_max)
+        if not hi >= lo:
+            raise InputError(f"c_max: must be >= c_min ({lo:g} N s/m), got {hi:g}")
+        object.__setattr__(self, "c_min", lo)
+        object.__setattr__(self, "c_max", hi)
+        object.__setattr__(self, "lag", _check("lag", self.lag))
+        cmd = lo if math.isnan(float(self.command)) else float(self.command)
+        object.__setattr__(self, "command", cmd)
+
+    def packed(self) -> np.ndarray:
+        return pack([self.command, self.c_min, self.c_max, *_lag_row(self.lag)])
+
+    def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
+        return np.array([self.command])
+
+    def coefficient(self, s: np.ndarray | None) -> float:
+        """The acting coefficient (N s/m) for state ``s``."""
+        c = float(s[0]) if self.lag > 0 and s is not None and len(s) else self.command
+        return min(max(c, self.c_min), self.c_max)
+
+    def force(self, x: float, v: float, s: np.ndarray | None = None) -> float:
+        return self.coefficient(s) * v
+
+    def state_rate(self, x: float, v: float, s: np.ndarray | None = None) -> np.ndarray:
+        if self.lag > 0 and s is not None:
+            return np.array([(self.command - float(s[0])) / self.lag])
+        return np.zeros(1)
+
+    def is_linear(self) -> bool:
+        return False  # the coefficient is commanded and clipped
+
+    def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
+                  ) -> Linearization:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        c = self.coefficient(s)
+        inside = self.lag > 0 and self.c_min < float(s[0]) < self.c_max
+        f_s = np.array([v if inside else 0.0])
+        s_s = np.array([[-1.0 / self.lag if self.lag > 0 else 0.0]])
+        return Linearization(0.0, c, f_s, np.zeros(1), np.zeros(1), s_s)
+
+    def time_constant(self, v_max: float = V_MAX) -> float:
+        """The command lag (``inf`` without lag)."""
+        return self.lag if self.lag > 0 else math.inf
+
+
+# --------------------------------------------------------------------------------------------
+# force actuator (active)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def actuator_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
+                       ds: np.ndarray) -> float:
+    """``p = [command, f_max, lag, 1/lag]``: ``F = clip(f, -f_max, f_max)``."""
+    if p[e, 2] > 0.0:
+        f = s[o]
+        ds[o] = (p[e, 0] - f) * p[e, 3]
+    else:
+        f = p[e, 0]
+        ds[o] = 0.0
+    if f > p[e, 1]:
+        f = p[e, 1]
+    elif f < -p[e, 1]:
+        f = -p[e, 1]
+    return f
+
+
+@dataclass(frozen=True)
+class ForceActuator(ElementBase):
+    """Active force actuator with a force limit and a first-order bandwidth (module docstring)."""
+
+    f_max: float = math.inf
+    lag: float = 0.0
+    command: float = 0.0
+
+    kind: ClassVar[int] = K.FORCE_ACTUATOR
+    n_states: ClassVar[int] = 1
+    model: ClassVar[str] = "actuator"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "f_max", _check("f_max", self.f_max, allow_inf=True))
+        object.__setattr__(self, "lag", _check("lag", self.lag))
+        object.__setattr__(self, "command", float(self.command))
+
+    def packed(self) -> np.ndarray:
+        return pack([self.command, self.f_max, *_lag_row(self.lag)])
+
+    def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
+        return np.array([self.command])
+
+    def _raw(self, s: np.ndarray | None) -> float:
+        return float(s[0]) if self.lag > 0 and s is not None and len(s) else self.command
+
+    def force(self, x: float, v: float, s: np.ndarray | None = None) -> float:
+        return min(max(self._raw(s), -self.f_max), self.f_max)
+
+    def state_rate(self, x: float, v: float, s: np.ndarray | None = None) -> np.ndarray:
+        if self.lag > 0 and s is not None:
+            return np.array([(self.command - float(s[0])) / self.lag])
+        return np.zeros(1)
+
+    def is_linear(self) -> bool:
+        return False  # limited and lagged: :class:`IdealActuator` is the linear one
+
+    def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
+                  ) -> Linearization:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        inside = self.lag > 0 and abs(float(s[0])) < self.f_max
+        s_s = np.array([[-1.0 / self.lag if self.lag > 0 else 0.0]])
+        return Linearization(0.0, 0.0, np.array([1.0 if inside else 0.0]), np.zeros(1),
+                             np.zeros(1), s_s)
+
+    def time_constant(self, v_max: float = V_MAX) -> float:
+        """The actuator lag (``inf`` without lag)."""
+        return self.lag if self.lag > 0 else math.inf
+
+
+# --------------------------------------------------------------------------------------------
+# ideal actuator (the force is the command)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def ideal_actuator_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
+                             ds: np.ndarray) -> float:
+    """``p = [command]``: ``F = command``."""
+    return p[e, 0]
+
+
+@dataclass(frozen=True)
+class IdealActuator(ElementBase):
+    """Ideal force actuator ``F = command`` (N, tension positive): no limit, no lag, no state.
+
+    Linear: what it adds to the equations of motion is the controller's feedback, linear in the
+    states (:mod:`truckdyn.control`); alone, its force is the constant command."""
+
+    command: float = 0.0
+
+    kind: ClassVar[int] = K.IDEAL_ACTUATOR
+    n_states: ClassVar[int] = 0
+    model: ClassVar[str] = "ideal-actuator"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "command", float(self.command))
+
+    def packed(self) -> np.ndarray:
+        return pack([self.command])
+
+    def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
+        return np.zeros(0)
+
+    def force(self, x: float, v: float, s: np.ndarray | None = None) -> float:
+        return self.command
+
+    def is_linear(self) -> bool:
+        return True
+
+    def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
+                  ) -> Linearization:
+        return memoryless_linearization(0.0, 0.0)
+
+    def time_constant(self, v_max: float = V_MAX) -> float:
+        """Memoryless: ``inf``."""
+        return math.inf
+
+
+def _sample_ideal(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
+    return rng.uniform(-0.05, 0.05), rng.uniform(-1.0, 1.0), np.zeros(0)
+
+
+def _sample_variable(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
+    v = rng.uniform(-1.0, 1.0)
+    c = rng.uniform(d.c_min, d.c_max)
+    return rng.uniform(-0.05, 0.05), v, np.array([c])
+
+
+def _sample_actuator(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
+    fm = d.f_max if math.isfinite(d.f_max) else 1e4
+    return rng.uniform(-0.05, 0.05), rng.uniform(-1.0, 1.0), np.array([rng.uniform(-fm, fm)
+                                                                          * 0.9])
+
+
+_CS = "N*s/m"
+register(registry.ModelSpec(
+    "damper", "variable", VariableDamper, variable_kernel_at,
+    (Param("c_min", _CS, "smallest damping coefficient (>= 0)"),
+     Param("c_max", _CS, "largest damping coefficient"),
+     Param("lag", "s", "first-order lag of the coefficient (valve or current response)"),
+     Param("command", _CS, "coefficient commanded (held when no controller acts; default "
+           "c_min)")),
+    ("command", "c_min", "c_max", "lag", "inv_lag"),
+    "semi-active damper F = c v, c commanded within [c_min, c_max]",
+    examples=lambda: [VariableDamper(c_min=1e3, c_max=3e4, lag=0.01, command=1.5e4),
+                      VariableDamper(c_min=2e3, c_max=2e4, command=8e3)],
+    sample=_sample_variable))
+register(registry.ModelSpec(
+    "damper", "actuator", ForceActuator, actuator_kernel_at,
+    (Param("f_max", "N", "largest force (inf: none)"),
+     Param("lag", "s", "first-order lag of the force (1 / (2 pi bandwidth))"),
+     Param("command", "N", "force commanded (held when no controller acts)")),
+    ("command", "f_max", "lag", "inv_lag"),
+    "active force actuator F = command, within +-f_max, after a first-order lag",
+    examples=lambda: [ForceActuator(f_max=2e4, lag=0.005, command=3e3),
+                      ForceActuator(f_max=5e3, command=-1.5e3)],
+    sample=_sample_actuator))
+register(registry.ModelSpec(
+    "damper", "ideal-actuator", IdealActuator, ideal_actuator_kernel_at,
+    (Param("command", "N", "force commanded (held when no controller acts)"),),
+    ("command",),
+    "ideal force actuator F = command (no limit, no lag)",
+    examples=lambda: [IdealActuator(command=2.5e3)], sample=_sample_ideal))

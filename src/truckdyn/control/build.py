@@ -1,0 +1,269 @@
+"""Attach the ``[[control]]`` entries to an assembled vehicle: devices, feedback rows, checks.
+
+For every damper an entry names, :func:`attach_controls`
+
+* builds the sensors (:class:`~truckdyn.control.laws.Sensors`: the damper's row and its upper
+  mount's) and the law's feedback rows (:mod:`truckdyn.control.laws`);
+* puts the device in the vehicle: without ``limits`` an
+  :class:`~truckdyn.components.controlled.IdealActuator` in parallel with the passive damper
+  (a new element ``<damper>.actuator`` on the damper's row: the force acts between body and
+  axle); with ``c_min``/``c_max`` a :class:`~truckdyn.components.controlled.VariableDamper` in
+  place of the passive damper; with ``f_max``/``bandwidth`` a
+  :class:`~truckdyn.components.controlled.ForceActuator` in parallel with it;
+* checks, before any run, that a linear law does not make the linearised closed loop unstable
+  (continuous time, or sampled with a zero-order hold: the eigenvalues of ``Phi + Gamma K``).
+
+Actuators in parallel are appended after the passive elements with zero force at rest, so the
+static equilibrium is the passive vehicle's (kept as it is: a zero gain gives the passive
+vehicle bit for bit).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from truckdyn.components.controlled import ForceActuator, IdealActuator, VariableDamper
+from truckdyn.control.laws import Feedback, LawContext, Sensors, get_law
+from truckdyn.errors import InputError
+from truckdyn.vehicle.model import ModelElement, VehicleModel
+
+
+@dataclass
+class Actuator:
+    """One controlled damper of a vehicle (see :mod:`truckdyn.control.kernels` for the use)."""
+
+    name: str  # the controlled damper's element name
+    element: int  # index of the controlled element (the variable damper or the actuator)
+    control: int  # index of its [[control]] entry
+    law: str
+    device: str  # "ideal" | "active" | "semi"
+    mode: str  # "continuous" | "on-off"
+    feedback: Feedback
+    rel: np.ndarray  # the damper's row (relative velocity sensor)
+    lo: float  # command limits (N, or N s/m for a semi-active damper)
+    hi: float
+    sample_rate: float | None
+    filter: float | None
+    delay: float
+    linear: bool  # F = F_d exactly, continuous, linear law: the vehicle stays linear
+
+    @property
+    def unit(self) -> str:
+        return "N s/m" if self.device == "semi" else "N"
+
+    def summary(self) -> dict[str, Any]:
+        return {"damper": self.name, "control": self.control, "law": self.law,
+                "device": self.device, "mode": self.mode, "command_unit": self.unit,
+                "limits": [self.lo, self.hi], "sample_rate_hz": self.sample_rate,
+                "filter_hz": self.filter, "delay_s": self.delay, "linear": self.linear}
+
+
+def _dense(row: dict[int, float], n: int) -> np.ndarray:
+    out = np.zeros(n)
+    for j, c in row.items():
+        out[j] += c
+    return out
+
+
+def resolve_dampers(model: VehicleModel, names: list[str], where: str) -> list[int]:
+    """Element indices of the dampers ``names`` (axle names: their suspension dampers)."""
+    by_name = {e.name: i for i, e in enumerate(model.elements)}
+    out: list[int] = []
+    for k, nm in enumerate(names):
+        if nm in model.axles:
+            idx = [i for i, e in enumerate(model.elements)
+                   if e.role == "damper" and e.axle == nm]
+            if not idx:
+                raise InputError(f"{where}[{k}]: axle '{nm}' has no suspension damper")
+        elif nm in by_name:
+            i = by_name[nm]
+            if model.elements[i].mount is None:
+                raise InputError(f"{where}[{k}]: '{nm}' is not a suspension damper")
+            idx = [i]
+        else:
+            dampers = [e.name for e in model.elements if e.mount is not None]
+            raise InputError(f"{where}[{k}]: unknown damper '{nm}' (axles: "
+                             f"{', '.join(model.axles)}; dampers: {', '.join(dampers)})")
+        for i in idx:
+            if i in out:
+                raise InputError(f"{where}[{k}]: damper {model.elements[i].name} named twice")
+            out.append(i)
+    return out
+
+
+def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
+    """Attach the controllers of ``entries`` (parsed ``[[control]]`` tables) to ``model``
+    (assembled, in static equilibrium); see the module docstring."""
+    n = model.n_dof
+    owner: dict[int, int] = {}
+    plans = []
+    for k, entry in enumerate(entries):
+        where = f"control[{k}]"
+        idx = resolve_dampers(model, list(entry.dampers), f"{where}.dampers")
+        for i in idx:
+            if i in owner:
+                raise InputError(f"{where}.dampers: {model.elements[i].name} is already "
+                                 f"controlled by control[{owner[i]}]")
+            owner[i] = k
+        sensors = [Sensors(model.elements[i].name, i, _dense(model.elements[i].row, n),
+                           _dense(model.elements[i].mount or {}, n)) for i in idx]
+        spec = get_law(entry.law)
+        fbs = spec.build(LawContext(model, entry, where, sensors, spec))
+        plans.append((k, entry, spec, sensors, fbs))
+
+    passive_lin = None
+    elements = list(model.elements)
+    appended: list[tuple[int, ModelElement]] = []  # (damper index, actuator element)
+    actuators: list[Actuator] = []
+    for k, entry, spec, sensors, fbs in plans:
+        lim = entry.limits
+        for sn, fb in zip(sensors, fbs, strict=True):
+            damper = elements[sn.element]
+            if lim is not None and lim.semi_active:
+                assert lim.c_min is not None and lim.c_max is not None
+                comp: Any = VariableDamper(c_min=lim.c_min, c_max=lim.c_max, lag=lim.lag)
+                elements[sn.element] = replace(damper, component=comp)
+                el, device, lo, hi = sn.element, "semi", lim.c_min, lim.c_max
+            else:
+                if lim is None:
+                    comp, device, fmax = IdealActuator(), "ideal", math.inf
+                else:
+                    fmax = math.inf if lim.f_max is None else lim.f_max
+                    lag = 0.0 if lim.bandwidth is None else 1.0 / (2 * math.pi * lim.bandwidth)
+                    comp, device = ForceActuator(f_max=fmax, lag=lag), "active"
+                act = ModelElement(f"{damper.name}.actuator", "actuator", comp, dict(damper.row),
+                                   damper.axle, damper.side, unit=damper.unit,
+                                   mount=damper.mount)
+                el = len(elements) + len(appended)
+                appended.append((sn.element, act))
+                lo, hi = -fmax, fmax
+            linear = (spec.linear and device == "ideal" and entry.sample_rate is None
+                      and not np.any(fb.ga))
+            actuators.append(Actuator(sn.name, el, k, spec.name, device, entry.mode, fb, sn.rel,
+                                      float(lo), float(hi), entry.sample_rate, entry.filter,
+                                      float(entry.delay), linear))
+        if spec.linear and any(a.device != "semi" for a in actuators if a.control == k):
+            if passive_lin is None:
+                passive_lin = _passive_state_space(model)
+            check_stability(passive_lin, [a for a in actuators if a.control == k],
+                            f"control[{k}]", entry)
+
+    semi = any(a.device == "semi" for a in actuators)
+    _extend(model, elements, appended)
+    model.controls = actuators
+    if semi:
+        model.equilibrium()  # the variable dampers' states (their force at rest is zero)
+
+
+def _extend(model: VehicleModel, elements: list[ModelElement],
+            appended: list[tuple[int, ModelElement]]) -> None:
+    """Append the actuators in parallel (zero force at rest): the static state is kept."""
+    assert model.x_static is not None and model.s_static is not None
+    x_new = [float(model.x_static[i]) for i, _ in appended]
+    s_new = [a.component.initial_state(x) for (_, a), x in zip(appended, x_new, strict=True)]
+    model.elements = elements + [a for _, a in appended]
+    model.x_static = np.concatenate([model.x_static, np.array(x_new, dtype=float)])
+    model.s_static = np.concatenate([model.s_static, *s_new]) if s_new else model.s_static
+    if model.couplings is not None and appended:
+        ff = model.couplings.from_forces
+        model.couplings = replace(model.couplings, from_forces=np.hstack(
+            [ff, ff[:, [i for i, _ in appended]]]))
+
+
+def kept_controls(controls: list[Actuator], elements: list[ModelElement]) -> list[Actuator]:
+    """The actuators whose elements are still controlled devices in ``elements`` (a linear
+    equivalent replaces a variable damper by a describing function: its control is dropped)."""
+    ok = (IdealActuator, ForceActuator, VariableDamper)
+    return [a for a in controls
+            if a.element < len(elements) and isinstance(elements[a.element].component, ok)]
+
+
+# ------------------------------------------------------------------------------ linear analysis
+def control_force_rows(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(F_q, F_v)`` (n_elements, n): the linear controllers' forces ``F_q q + F_v q'`` per
+    element (zero rows elsewhere), for the frequency domain."""
+    ne, n = len(model.elements), model.n_dof
+    fq, fv = np.zeros((ne, n)), np.zeros((ne, n))
+    for a in model.controls:
+        if a.linear:
+            fq[a.element] += a.feedback.gq
+            fv[a.element] += a.feedback.gv
+    return fq, fv
+
+
+def nonlinear_controls(model: VehicleModel) -> list[str]:
+    """One line per actuator that is not linear (empty when the controllers are)."""
+    out = []
+    for a in model.controls:
+        if a.linear:
+            continue
+        why = ("a semi-active damper" if a.device == "semi" else "a limited actuator"
+               if a.device == "active" else "sampled" if a.sample_rate is not None
+               else f"law '{a.law}'")
+        out.append(f"control[{a.control}] on {a.name} is not linear ({why})")
+    return out
+
+
+def _passive_state_space(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, M^-1)`` of the (linearised) passive vehicle, ``x = [q, q']``."""
+    from truckdyn.solve.statespace import frequency_model, linear_system
+
+    lin, _ = frequency_model(model, linearize=True)
+    s = linear_system(lin)
+    n = s.n_dof
+    minv = np.linalg.inv(s.M)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -minv @ s.K
+    a[n:, n:] = -minv @ s.C
+    return a, minv
+
+
+def closed_loop(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B_u, K)`` with ``u = K x`` the actuators' forces (ideal, unclipped)."""
+    a, minv = passive
+    n = minv.shape[0]
+    bu = np.vstack([np.zeros((n, len(acts))), -minv @ np.array([x.rel for x in acts]).T])
+    kk = np.array([np.concatenate([x.feedback.gq, x.feedback.gv]) for x in acts])
+    return a, bu, kk
+
+
+def check_stability(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator], where: str,
+                    entry: Any) -> None:
+    """InputError when the linearised loop of ``acts`` is unstable (module docstring)."""
+    from scipy.linalg import expm
+
+    a, bu, kk = closed_loop(passive, acts)
+    key = f"{where}.weights" if entry.law == "lqr" else f"{where}.gain"
+    acl = a + bu @ kk
+    lam = np.linalg.eigvals(acl)
+    scale = 1.0 + float(np.max(np.abs(lam)))
+    worst = lam[np.argmax(lam.real)]
+    if worst.real > 1e-9 * scale:
+        raise InputError(f"{key}: the closed loop is unstable (a mode at "
+                         f"{abs(worst.imag) / (2 * math.pi):.3g} Hz grows at "
+                         f"{worst.real:.3g} 1/s); lower the gain or change its sign")
+    fs = entry.sample_rate
+    if fs is not None:
+        t = 1.0 / fs
+        m = a.shape[0]
+        big = np.zeros((m + bu.shape[1], m + bu.shape[1]))
+        big[:m, :m] = a
+        big[:m, m:] = bu
+        e = expm(big * t)
+        phi, gam = e[:m, :m], e[:m, m:]
+        mu = np.linalg.eigvals(phi + gam @ kk)
+        r = float(np.max(np.abs(mu)))
+        if r > 1.0 + 1e-9:
+            raise InputError(f"{key}: the sampled closed loop is unstable at {fs:g} Hz "
+                             f"(|eigenvalue| {r:.4g} > 1 with a zero-order hold); lower the "
+                             "gain or raise sample_rate")
+
+
+__all__ = ["Actuator", "attach_controls", "check_stability", "closed_loop",
+           "control_force_rows", "kept_controls", "nonlinear_controls", "resolve_dampers"]

@@ -1,0 +1,134 @@
+"""The controllers as the engine sees them (arrays only) and their compiled updates.
+
+Each actuator ``a`` writes the command of its controlled element ``el[a]`` (slot
+:data:`~truckdyn.components.controlled.COMMAND_SLOT` of the packed row, which the element's own
+kernel then follows, with its lag and limits). Its desired force (N, element frame, tension
+positive) is ``F_d = gq[a] . q + gv[a] . q' + ga[a] . q''`` and the damper's relative velocity
+``v_r = gr[a] . q'``. The command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``;
+for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off
+(``mode = 1``) ``c_max`` when ``F_d v_r > 0`` (the damper can push the way the law asks) else
+``c_min``; continuous (``mode = 0``) ``clip(F_d / v_r, c_min, c_max)`` when ``F_d v_r > 0`` else
+``c_min`` (the clipped law of Karnopp et al. 1974).
+
+Timing: ``every[a] = 0``: a continuous-time controller, evaluated from the state of every
+Runge-Kutta stage (no acceleration feedback, ``ga = 0``). ``every[a] = m > 0``: sampled at the
+steps ``k`` with ``k mod m = 0`` (period ``m dt``) and held over the period (zero-order hold);
+its acceleration sensor reads the last acceleration the engine evaluated (the end stage of the
+previous step, with the command then held); ``F_d`` and ``v_r`` pass a first-order low-pass
+filter discretised exactly for a held input, ``y_k = y_(k-1) + alpha (u_k - y_(k-1))``,
+``alpha = 1 - exp(-T / tau_f)`` (``alpha = 1``: none) and a delay of ``nd[a]`` samples. A
+linear filter on ``F_d`` equals the same filter on every sensor signal it is made of.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from truckdyn import _jitcache
+
+_jitcache.refresh(__file__)
+
+
+class ControlData(NamedTuple):
+    """Actuators of a run (see the module docstring); ``na`` may be zero."""
+
+    el: np.ndarray  # (na,) int64 controlled element
+    every: np.ndarray  # (na,) int64 steps per sample, 0: continuous
+    mode: np.ndarray  # (na,) int64 0 continuous, 1 on-off
+    dev: np.ndarray  # (na,) int64 0 force, 1 variable damper
+    lo: np.ndarray  # (na,) lower command limit (N or N s/m)
+    hi: np.ndarray  # (na,) upper command limit
+    gq: np.ndarray  # (na, n + 1) feedback rows (the last column: the sink slot, zero)
+    gv: np.ndarray
+    ga: np.ndarray
+    gr: np.ndarray  # (na, n + 1) the damper's relative velocity row
+    alpha: np.ndarray  # (na,) sensor filter coefficient (1: none)
+    nd: np.ndarray  # (na,) int64 sensor delay, samples
+    buf: np.ndarray  # (na, 2, L) delay lines of F_d and v_r (scratch, zeroed)
+    fs: np.ndarray  # (na, 2) filter states (scratch, zeroed)
+    pos: np.ndarray  # (na,) int64 delay-line positions (scratch)
+
+
+def no_control(n: int) -> ControlData:
+    """No actuator (a passive vehicle with ``n`` coordinates)."""
+    z = np.zeros(0, dtype=np.int64)
+    e = np.zeros(0)
+    r = np.zeros((0, n + 1))
+    return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), r, r.copy(), r.copy(),
+                       r.copy(), e.copy(), z.copy(), np.zeros((0, 2, 1)), np.zeros((0, 2)),
+                       z.copy())
+
+
+@njit(cache=True, inline="always")
+def device_command(dev: int, mode: int, lo: float, hi: float, fd: float, vr: float) -> float:
+    """The command of a device for the desired force ``fd`` at relative velocity ``vr``."""
+    if dev == 1:
+        if fd * vr > 0.0:
+            if mode == 1:
+                return hi
+            c = fd / vr
+            if c > hi:
+                return hi
+            if c < lo:
+                return lo
+            return c
+        return lo
+    if fd > hi:
+        return hi
+    if fd < lo:
+        return lo
+    return fd
+
+
+@njit(cache=True, inline="always")
+def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray,
+                        par: np.ndarray) -> None:
+    """Commands of the continuous controllers from one stage's state (written into ``par``)."""
+    n = ctl.gq.shape[1]
+    for a in range(ctl.el.shape[0]):
+        if ctl.every[a] != 0:
+            continue
+        fd = 0.0
+        vr = 0.0
+        for j in range(n):
+            fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j]
+            vr += ctl.gr[a, j] * qd[j]
+        par[ctl.el[a], 0] = device_command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], fd,
+                                           vr)
+
+
+@njit(cache=True)
+def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
+                     qdd: np.ndarray, par: np.ndarray) -> None:
+    """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold)."""
+    n = ctl.gq.shape[1]
+    nl = ctl.buf.shape[2]
+    for a in range(ctl.el.shape[0]):
+        m = ctl.every[a]
+        if m == 0 or step % m != 0:
+            continue
+        fd = 0.0
+        vr = 0.0
+        for j in range(n):
+            fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j] + ctl.ga[a, j] * qdd[j]
+            vr += ctl.gr[a, j] * qd[j]
+        al = ctl.alpha[a]
+        if al < 1.0:
+            ctl.fs[a, 0] += al * (fd - ctl.fs[a, 0])
+            ctl.fs[a, 1] += al * (vr - ctl.fs[a, 1])
+            fd = ctl.fs[a, 0]
+            vr = ctl.fs[a, 1]
+        d = ctl.nd[a]
+        if d > 0:
+            k = ctl.pos[a]
+            ctl.buf[a, 0, k] = fd
+            ctl.buf[a, 1, k] = vr
+            j = (k - d) % nl
+            fd = ctl.buf[a, 0, j]
+            vr = ctl.buf[a, 1, j]
+            ctl.pos[a] = (k + 1) % nl
+        par[ctl.el[a], 0] = device_command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], fd,
+                                           vr)

@@ -1,0 +1,75 @@
+"""The actuators of the vehicles of a run as one :class:`~truckdyn.control.kernels.ControlData`.
+
+The sample rate of a controller must be a whole number of time steps ``m = 1 / (f_s dt)``
+(InputError otherwise, and for a rate above the step's); its filter coefficient and delay (whole
+samples) are fixed here for the run's ``dt``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from truckdyn.control.kernels import ControlData, no_control
+from truckdyn.errors import InputError
+from truckdyn.vehicle.model import VehicleModel
+
+
+def _every(rate: float | None, dt: float, where: str) -> int:
+    if rate is None:
+        return 0
+    ratio = 1.0 / (rate * dt)
+    m = round(ratio)
+    if m < 1:
+        raise InputError(f"{where}.sample_rate: {rate:g} Hz is above the rate of the time step "
+                         f"(dt = {dt:g} s: at most {1.0 / dt:g} Hz)")
+    if abs(ratio - m) > 1e-6 * ratio:
+        raise InputError(f"{where}.sample_rate: {rate:g} Hz is not a whole number of time steps "
+                         f"(dt = {dt:g} s; {ratio:.4g} steps per sample)")
+    return m
+
+
+def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
+    """One run's controllers (the models stacked block-diagonally, in order)."""
+    n_tot = sum(m.n_dof for m in models)
+    acts = [(i, a) for i, m in enumerate(models) for a in m.controls]
+    if not acts:
+        return no_control(n_tot)
+    na = len(acts)
+    q_off = np.cumsum([0] + [m.n_dof for m in models])
+    e_off = np.cumsum([0] + [len(m.elements) for m in models])
+    el = np.zeros(na, dtype=np.int64)
+    every = np.zeros(na, dtype=np.int64)
+    mode = np.zeros(na, dtype=np.int64)
+    dev = np.zeros(na, dtype=np.int64)
+    lo, hi, alpha = np.zeros(na), np.zeros(na), np.ones(na)
+    nd = np.zeros(na, dtype=np.int64)
+    rows = {k: np.zeros((na, n_tot + 1)) for k in ("gq", "gv", "ga", "gr")}
+    for j, (i, a) in enumerate(acts):
+        where = f"control[{a.control}]" if len(models) == 1 else \
+            f"vehicle {models[i].name}: control[{a.control}]"
+        el[j] = e_off[i] + a.element
+        every[j] = _every(a.sample_rate, dt, where)
+        mode[j] = 1 if a.mode == "on-off" else 0
+        dev[j] = 1 if a.device == "semi" else 0
+        lo[j], hi[j] = a.lo, a.hi
+        sl = slice(q_off[i], q_off[i + 1])
+        rows["gq"][j, sl] = a.feedback.gq
+        rows["gv"][j, sl] = a.feedback.gv
+        rows["ga"][j, sl] = a.feedback.ga
+        rows["gr"][j, sl] = a.rel
+        if every[j]:
+            t = every[j] * dt
+            if a.filter is not None:
+                alpha[j] = 1.0 - math.exp(-2.0 * math.pi * a.filter * t)
+            d = a.delay / t
+            nd[j] = round(d)
+            if abs(d - nd[j]) > 1e-6 * max(d, 1.0):
+                raise InputError(f"{where}.delay: {a.delay:g} s is not a whole number of "
+                                 f"samples ({t:g} s)")
+    nl = int(nd.max()) + 1
+    return ControlData(el, every, mode, dev, lo, hi, rows["gq"], rows["gv"], rows["ga"],
+                       rows["gr"], alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
+                       np.zeros(na, dtype=np.int64))
