@@ -183,16 +183,19 @@ def kept_controls(controls: list[Actuator], elements: list[ModelElement]) -> lis
 
 
 # ------------------------------------------------------------------------------ linear analysis
-def control_force_rows(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
-    """``(F_q, F_v)`` (n_elements, n): the linear controllers' forces ``F_q q + F_v q'`` per
-    element (zero rows elsewhere), for the frequency domain."""
+def control_force_rows(model: VehicleModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(F_q, F_v, F_r)`` (n_elements, n or n_contacts): the linear controllers' forces
+    ``F_q q + F_v q' + F_r r`` per element (zero rows elsewhere), for the frequency domain."""
     ne, n = len(model.elements), model.n_dof
     fq, fv = np.zeros((ne, n)), np.zeros((ne, n))
+    fr = np.zeros((ne, len(model.contacts)))
     for a in model.controls:
         if a.linear:
             fq[a.element] += a.feedback.gq
             fv[a.element] += a.feedback.gv
-    return fq, fv
+            if a.feedback.gz is not None:
+                fr[a.element] += a.feedback.gz
+    return fq, fv, fr
 
 
 def nonlinear_controls(model: VehicleModel) -> list[str]:

@@ -3,7 +3,8 @@
 Each actuator ``a`` writes the command of its controlled element ``el[a]`` (slot
 :data:`~truckdyn.components.controlled.COMMAND_SLOT` of the packed row, which the element's own
 kernel then follows, with its lag and limits). Its desired force (N, element frame, tension
-positive) is ``F_d = gq[a] . q + gv[a] . q' + ga[a] . q''`` and the damper's relative velocity
+positive) is ``F_d = gq[a] . q + gv[a] . q' + ga[a] . q'' + gz[a] . r`` (``r`` the road
+elevations under the contacts, as the tyres see them) and the damper's relative velocity
 ``v_r = gr[a] . q'``. The command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``;
 for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off
 (``mode = 1``) ``c_max`` when ``F_d v_r > 0`` (the damper can push the way the law asks) else
@@ -45,6 +46,7 @@ class ControlData(NamedTuple):
     gv: np.ndarray
     ga: np.ndarray
     gr: np.ndarray  # (na, n + 1) the damper's relative velocity row
+    gz: np.ndarray  # (na, n_contacts) road feedback rows
     alpha: np.ndarray  # (na,) sensor filter coefficient (1: none)
     nd: np.ndarray  # (na,) int64 sensor delay, samples
     buf: np.ndarray  # (na, 2, L) delay lines of F_d and v_r (scratch, zeroed)
@@ -58,8 +60,8 @@ def no_control(n: int) -> ControlData:
     e = np.zeros(0)
     r = np.zeros((0, n + 1))
     return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), r, r.copy(), r.copy(),
-                       r.copy(), e.copy(), z.copy(), np.zeros((0, 2, 1)), np.zeros((0, 2)),
-                       z.copy())
+                       r.copy(), np.zeros((0, 0)), e.copy(), z.copy(), np.zeros((0, 2, 1)),
+                       np.zeros((0, 2)), z.copy())
 
 
 @njit(cache=True, inline="always")
@@ -84,10 +86,11 @@ def device_command(dev: int, mode: int, lo: float, hi: float, fd: float, vr: flo
 
 
 @njit(cache=True, inline="always")
-def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray,
+def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray, zr: np.ndarray,
                         par: np.ndarray) -> None:
     """Commands of the continuous controllers from one stage's state (written into ``par``)."""
     n = ctl.gq.shape[1]
+    nc = ctl.gz.shape[1]
     for a in range(ctl.el.shape[0]):
         if ctl.every[a] != 0:
             continue
@@ -96,15 +99,19 @@ def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray,
         for j in range(n):
             fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j]
             vr += ctl.gr[a, j] * qd[j]
+        for c in range(nc):
+            fd += ctl.gz[a, c] * zr[c]
         par[ctl.el[a], 0] = device_command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], fd,
                                            vr)
 
 
 @njit(cache=True)
 def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
-                     qdd: np.ndarray, par: np.ndarray) -> None:
-    """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold)."""
+                     qdd: np.ndarray, zr: np.ndarray, par: np.ndarray) -> None:
+    """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold);
+    ``zr``: the road under the contacts now (the previous step's end stage)."""
     n = ctl.gq.shape[1]
+    nc = ctl.gz.shape[1]
     nl = ctl.buf.shape[2]
     for a in range(ctl.el.shape[0]):
         m = ctl.every[a]
@@ -115,6 +122,8 @@ def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
         for j in range(n):
             fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j] + ctl.ga[a, j] * qdd[j]
             vr += ctl.gr[a, j] * qd[j]
+        for c in range(nc):
+            fd += ctl.gz[a, c] * zr[c]
         al = ctl.alpha[a]
         if al < 1.0:
             ctl.fs[a, 0] += al * (fd - ctl.fs[a, 0])

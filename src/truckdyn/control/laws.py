@@ -3,9 +3,11 @@
 A law turns a ``[[control]]`` entry and the sensors of its actuators into **feedback rows**
 (:class:`Feedback`): the desired force of each actuator (N, element frame, tension positive:
 a positive force pulls the body down and the axle up) is ``F_d = g_q . q + g_v . q' + g_a .
-q''``. The sensors (:class:`Sensors`) are rows over the coordinates: the damper's relative
-displacement ``rel`` (its velocity ``rel . q'``, extension positive), the body's vertical motion
-at the damper's upper mount ``mount`` and the axle's at its lower end ``axle = mount - rel``.
+q'' + g_z . r`` (``r`` the road under the contacts: with the coordinates, the tyres'
+deflections; LQR only). The sensors (:class:`Sensors`) are rows over the coordinates: the
+damper's relative displacement ``rel`` (its velocity ``rel . q'``, extension positive), the
+body's vertical motion at the damper's upper mount ``mount`` and the axle's at its lower end
+``axle = mount - rel``.
 What the rows are fed with (continuous time or sampled, filtered, delayed) and how ``F_d``
 becomes a device command is the engine's (:mod:`truckdyn.control.kernels`), the same for every
 law. :data:`LAW_MODULES` lists the modules that register.
@@ -48,11 +50,13 @@ class Sensors:
 
 @dataclass(frozen=True)
 class Feedback:
-    """``F_d = gq . q + gv . q' + ga . q''`` of one actuator (N per m, m/s, m/s^2)."""
+    """``F_d = gq . q + gv . q' + ga . q'' + gz . r`` of one actuator (N per m, m/s, m/s^2;
+    ``r`` the road elevations under the vehicle's contacts, ``gz`` None: no road term)."""
 
     gq: np.ndarray
     gv: np.ndarray
     ga: np.ndarray
+    gz: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

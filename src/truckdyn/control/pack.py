@@ -47,6 +47,8 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
     lo, hi, alpha = np.zeros(na), np.zeros(na), np.ones(na)
     nd = np.zeros(na, dtype=np.int64)
     rows = {k: np.zeros((na, n_tot + 1)) for k in ("gq", "gv", "ga", "gr")}
+    c_off = np.cumsum([0] + [len(m.contacts) for m in models])
+    gz = np.zeros((na, int(c_off[-1])))
     for j, (i, a) in enumerate(acts):
         where = f"control[{a.control}]" if len(models) == 1 else \
             f"vehicle {models[i].name}: control[{a.control}]"
@@ -60,6 +62,8 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
         rows["gv"][j, sl] = a.feedback.gv
         rows["ga"][j, sl] = a.feedback.ga
         rows["gr"][j, sl] = a.rel
+        if a.feedback.gz is not None:
+            gz[j, c_off[i]:c_off[i + 1]] = a.feedback.gz
         if every[j]:
             t = every[j] * dt
             if a.filter is not None:
@@ -71,5 +75,5 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
                                  f"samples ({t:g} s)")
     nl = int(nd.max()) + 1
     return ControlData(el, every, mode, dev, lo, hi, rows["gq"], rows["gv"], rows["ga"],
-                       rows["gr"], alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
+                       rows["gr"], gz, alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
                        np.zeros(na, dtype=np.int64))

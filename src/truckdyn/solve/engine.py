@@ -186,7 +186,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     for m in range(nm):
         gen[m] = 0.0
     if ctl.el.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
-        continuous_commands(ctl, q, qd, vm.par)
+        continuous_commands(ctl, q, qd, zr, vm.par)
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
@@ -284,8 +284,8 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     phi = np.zeros((nin, nm))
     dphi = np.zeros((nin, nm))
     on = np.zeros(nin, dtype=np.int64)
-    zr = np.empty(nin)
-    zrd = np.empty(nin)
+    zr = np.zeros(nin)  # zero before the first step: the road at rest (a sampled controller's
+    zrd = np.zeros(nin)  # first update reads it)
     xe = np.empty(ne)
     fe = np.empty(ne)
     ve = np.empty(ne)
@@ -299,7 +299,7 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     for step in range(nsteps + 1):
         hk = 2 * step
         if na > 0:
-            sampled_commands(ctl, step, q, qd, a4, vm.par)
+            sampled_commands(ctl, step, q, qd, a4, zr, vm.par)
         _rhs(q, qd, st, eta, etad, hk, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1,
              ea1, xe, fe, ve)
         if step % rec_every == 0:

@@ -142,9 +142,10 @@ class LinearSystem:
     ``M``, ``K``, ``C``: (n, n); ``Kr``, ``Cr``: (n, n_contacts); ``G``: element rows
     (n_elements, n); ``k``, ``c``: element stiffness and damping; ``contact``: the contact
     index of each element (-1 if none); ``f_static``: static element forces (N, tension
-    positive); ``Fq``, ``Fv``: (n_elements, n) the linear controllers' feedback, element
-    ``e``'s force gaining ``Fq[e] . q + Fv[e] . q'`` (:mod:`truckdyn.control`; ``K`` and ``C``
-    include ``G^T Fq`` and ``G^T Fv``, no longer symmetric then).
+    positive); ``Fq``, ``Fv``, ``Fr``: (n_elements, n, n or n_contacts) the linear controllers'
+    feedback, element ``e``'s force gaining ``Fq[e] . q + Fv[e] . q' + Fr[e] . r``
+    (:mod:`truckdyn.control`; ``K`` and ``C`` include ``G^T Fq`` and ``G^T Fv``, no longer
+    symmetric then, and ``K_r`` has ``- G^T Fr``).
     """
 
     name: str
@@ -168,6 +169,7 @@ class LinearSystem:
     track_width: float | None
     Fq: np.ndarray | None = None
     Fv: np.ndarray | None = None
+    Fr: np.ndarray | None = None
 
     @property
     def n_dof(self) -> int:
@@ -191,11 +193,11 @@ def linear_system(model: VehicleModel) -> LinearSystem:
     c = np.array([v[1] for v in kc])  # type: ignore[index]
     kmat = gm.T @ (k[:, None] * gm)
     cmat = gm.T @ (c[:, None] * gm)
-    fq = fv = None
+    fq = fv = fr = None
     if model.controls:
         from truckdyn.control.build import control_force_rows
 
-        fq, fv = control_force_rows(model)
+        fq, fv, fr = control_force_rows(model)
         kmat = kmat + gm.T @ fq
         cmat = cmat + gm.T @ fv
     kr = np.zeros((n, nc))
@@ -205,6 +207,8 @@ def linear_system(model: VehicleModel) -> LinearSystem:
         if ci >= 0:
             kr[:, ci] += k[i] * gm[i]
             cr[:, ci] += c[i] * gm[i]
+    if fr is not None:
+        kr = kr - gm.T @ fr  # a controller's road feedback (M q'' = ... - g_e F_r r)
     tw = model.meta.get("track_width")
     assert model.x_static is not None
     fs = np.array([model.static_force(e, float(x)) for e, x in zip(model.elements,
@@ -214,7 +218,8 @@ def linear_system(model: VehicleModel) -> LinearSystem:
                         k=k, c=c, contact=cont, f_static=fs, elements=list(model.elements),
                         contacts=list(model.contacts), points=dict(model.points),
                         axles=list(model.axles), static_loads=dict(model.static_loads),
-                        track_width=None if tw is None else float(tw), Fq=fq, Fv=fv)
+                        track_width=None if tw is None else float(tw), Fq=fq, Fv=fv,
+                        Fr=fr)
 
 
 def as_system(model: VehicleModel | LinearSystem) -> LinearSystem:
@@ -276,9 +281,10 @@ def output_matrices(model: VehicleModel | LinearSystem,
                 sign = -1.0 if kind == "tire_force" else 1.0
                 yq[r] = sign * s.k[i] * s.G[i]
                 yv[r] = sign * s.c[i] * s.G[i]
-                if s.Fq is not None and s.Fv is not None:
+                if s.Fq is not None and s.Fv is not None and s.Fr is not None:
                     yq[r] += sign * s.Fq[i]
                     yv[r] += sign * s.Fv[i]
+                    yr[r] += sign * s.Fr[i]
                 if ci >= 0:
                     yr[r, ci] = -sign * s.k[i]
                     yrd[r, ci] = -sign * s.c[i]
