@@ -193,3 +193,37 @@ def test_active_actuator_within_its_force_limit() -> None:
     assert np.max(np.abs(f)) <= 3e3
     assert np.max(np.abs(f)) > 2.5e3  # it saturated
     assert np.min(ds.control_power.values) < 0.0  # an actuator can supply energy
+
+
+MR = {"model": "mr-bingham", "c0": "2 kN s/m", "fy": "300 N", "c0_i": "4 kN s/m/A",
+      "fy_i": "2.5 kN/A", "i_max": "2 A"}
+
+
+def test_mr_damper_follows_the_law_where_it_can() -> None:
+    """A Bingham MR damper under skyhook: where the law's force is within reach (``F_d v_r >
+    0``, the current between 0 and i_max) the damper's force is exactly ``F_d`` (the model
+    inverted for the current); it never supplies energy; currents within [0, i_max]."""
+    from truckdyn.road.generate import generate_profile
+
+    d = tomllib.loads(QT.read_text())
+    d.pop("nonlinear", None)
+    d["axles"][0]["suspension"]["damper"] = MR
+    gain = 2.5e4
+    d["control"] = [{"law": "skyhook", "dampers": ["front"], "gain": gain,
+                     "sample_rate": "1 kHz"}]
+    m = assemble(parse_config(d))
+    assert m.controls[0].device == "mr"
+    ds = simulate(m, generate_profile("D", length=300.0, seed=4), 20.0, duration=10.0,
+                  dt=1e-3, output_dt=1e-3)
+    i = ds.control_command.values[:, 0]
+    f = ds.force.sel(element="front.damper0").values
+    vb = ds.velocity.sel(dof="z").values
+    vr = ds.velocity.values @ m.row_matrix()[m.controls[0].element]
+    assert np.all(ds.control_power.values >= 0.0)
+    assert np.all((i >= 0.0) & (i <= 2.0))
+    inside = (i > 0.0) & (i < 2.0)
+    assert inside.sum() > 500
+    fd = gain * vb
+    assert np.allclose(f[inside], fd[inside], rtol=1e-9, atol=1e-6)
+    # where the law asks for a force the damper cannot give, the current is zero
+    assert np.all(i[fd * vr <= 0.0] == 0.0)

@@ -21,7 +21,7 @@ def write(tmp_path: Path, control: list[dict[str, Any]], name: str = "qt.toml") 
     """The quarter truck with ``control`` as a TOML file."""
     text = QT.read_text()
     lines = []
-    for k, entry in enumerate(control):
+    for entry in control:
         lines.append("[[control]]")
         for key, val in entry.items():
             if isinstance(val, dict):
@@ -29,7 +29,7 @@ def write(tmp_path: Path, control: list[dict[str, Any]], name: str = "qt.toml") 
                 lines.append(f"{key} = {{ {inner} }}")
             else:
                 lines.append(f"{key} = {_toml(val)}")
-        del k
+
     p = tmp_path / name
     p.write_text(text + "\n" + "\n".join(lines) + "\n")
     tomllib.loads(p.read_text())  # valid TOML
@@ -117,7 +117,7 @@ def test_sample_rate_above_the_time_step(tmp_path: Path) -> None:
 
 def test_the_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: Any) -> None:
     p = write(tmp_path, [{**SKY, "dampers": ["middle"]}])
-    code, out, err = run(capsys, "simulate", str(p), "--duration", "1s")
+    code, _out, err = run(capsys, "simulate", str(p), "--duration", "1s")
     assert code == 2
     assert "Traceback" not in err
     lines = [ln for ln in err.strip().splitlines() if ln.strip()]

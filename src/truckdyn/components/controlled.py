@@ -17,6 +17,8 @@ once and the state is not used (its rate is zero).
   -f_max, f_max)`` (N, tension positive: the body is pulled down, the axle up), in parallel with
   the passive suspension. With ``f_max = inf`` and ``lag = 0`` it is the ideal actuator of
   linear control theory (its force is the command, linear in the states fed back).
+* :class:`MRBingham` (``model = "mr-bingham"``): a magnetorheological damper whose command is
+  the coil current (Bingham model with current-dependent parameters).
 * :class:`IdealActuator` (``model = "ideal-actuator"``): that ideal actuator without state
   (``F = command``), what a ``[[control]]`` entry without ``limits`` uses.
 """
@@ -255,6 +257,119 @@ class IdealActuator(ElementBase):
         return math.inf
 
 
+# --------------------------------------------------------------------------------------------
+# magnetorheological damper, Bingham model (semi-active; the command is the coil current)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def mr_bingham_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
+                         ds: np.ndarray) -> float:
+    """``p = [command, c0, c0_i, fy, fy_i, i_max, lag, 1/lag, 1/v0]``."""
+    if p[e, 6] > 0.0:
+        i = s[o]
+        ds[o] = (p[e, 0] - i) * p[e, 7]
+    else:
+        i = p[e, 0]
+        ds[o] = 0.0
+    if i < 0.0:
+        i = 0.0
+    elif i > p[e, 5]:
+        i = p[e, 5]
+    return (p[e, 1] + p[e, 2] * i) * v + (p[e, 3] + p[e, 4] * i) * np.tanh(v * p[e, 8])
+
+
+@dataclass(frozen=True)
+class MRBingham(ElementBase):
+    """Magnetorheological damper, Bingham model with current-dependent parameters.
+
+    ``F = c(I) v + f_y(I) tanh(v / v0)`` (N, tension positive; ``v`` the extension rate, m/s)
+    with ``c(I) = c0 + c0_i I`` and ``f_y(I) = fy + fy_i I`` linear in the coil current ``I``
+    (A), ``0 <= I <= i_max``, after a first-order lag ``lag`` of the commanded current. The
+    Bingham plastic model of a controllable fluid damper is ``F = c0 v + f_c sgn(v)`` (Stanway,
+    Sproston & Stevens, "Non-linear modelling of an electro-rheological vibration damper",
+    J. Electrostatics 20 (1987) 167-184); the parameters' linear dependence on the command is
+    that of Spencer, Dyke, Sain & Carlson ("Phenomenological model for magnetorheological
+    dampers", J. Eng. Mech. 123 (1997) 230-238). The sign function is smoothed by
+    ``tanh(v / v0)`` (``v0`` a few mm/s; truckdyn's choice, so that the explicit integrator sees a
+    finite slope ``c + f_y / v0`` at rest). With non-negative parameters it only dissipates:
+    ``F v >= 0``.
+    """
+
+    c0: float
+    fy: float
+    c0_i: float = 0.0
+    fy_i: float = 0.0
+    i_max: float = 2.0
+    lag: float = 0.0
+    v0: float = 0.005
+    command: float = 0.0
+
+    kind: ClassVar[int] = K.MR_BINGHAM
+    n_states: ClassVar[int] = 1
+    model: ClassVar[str] = "mr-bingham"
+
+    def __post_init__(self) -> None:
+        for name in ("c0", "fy", "c0_i", "fy_i", "i_max", "lag"):
+            object.__setattr__(self, name, _check(name, getattr(self, name)))
+        v0 = float(self.v0)
+        if not (math.isfinite(v0) and v0 > 0):
+            raise InputError(f"v0: must be finite and > 0, got {self.v0!r}")
+        object.__setattr__(self, "v0", v0)
+        cmd = float(self.command)
+        if not 0.0 <= cmd <= self.i_max:
+            raise InputError(f"command: a current within [0, i_max = {self.i_max:g} A], "
+                             f"got {self.command!r}")
+        object.__setattr__(self, "command", cmd)
+
+    def packed(self) -> np.ndarray:
+        return pack([self.command, self.c0, self.c0_i, self.fy, self.fy_i, self.i_max,
+                     *_lag_row(self.lag), 1.0 / self.v0])
+
+    def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
+        return np.array([self.command])
+
+    def current(self, s: np.ndarray | None) -> float:
+        """The acting current (A) for state ``s``."""
+        i = float(s[0]) if self.lag > 0 and s is not None and len(s) else self.command
+        return min(max(i, 0.0), self.i_max)
+
+    def force_at(self, v: np.ndarray | float, current: float) -> np.ndarray:
+        """Force-velocity characteristic at a constant current (vectorised)."""
+        v = np.asarray(v, dtype=float)
+        return ((self.c0 + self.c0_i * current) * v
+                + (self.fy + self.fy_i * current) * np.tanh(v / self.v0))
+
+    def force(self, x: float, v: float, s: np.ndarray | None = None) -> float:
+        return float(self.force_at(v, self.current(s)))
+
+    def state_rate(self, x: float, v: float, s: np.ndarray | None = None) -> np.ndarray:
+        if self.lag > 0 and s is not None:
+            return np.array([(self.command - float(s[0])) / self.lag])
+        return np.zeros(1)
+
+    def is_linear(self) -> bool:
+        return False
+
+    def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
+                  ) -> Linearization:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        i = self.current(s)
+        th = math.tanh(v / self.v0)
+        f_v = self.c0 + self.c0_i * i + (self.fy + self.fy_i * i) * (1.0 - th * th) / self.v0
+        inside = self.lag > 0 and 0.0 < float(s[0]) < self.i_max
+        f_s = np.array([self.c0_i * v + self.fy_i * th if inside else 0.0])
+        s_s = np.array([[-1.0 / self.lag if self.lag > 0 else 0.0]])
+        return Linearization(0.0, f_v, f_s, np.zeros(1), np.zeros(1), s_s)
+
+    def time_constant(self, v_max: float = V_MAX) -> float:
+        """The current lag (``inf`` without lag)."""
+        return self.lag if self.lag > 0 else math.inf
+
+
+def _sample_mr(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
+    v = rng.uniform(-1.0, 1.0) * rng.choice([0.01, 0.1, 1.0])
+    return rng.uniform(-0.05, 0.05), v, np.array([rng.uniform(0.0, d.i_max)])
+
+
 def _sample_ideal(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
     return rng.uniform(-0.05, 0.05), rng.uniform(-1.0, 1.0), np.zeros(0)
 
@@ -294,6 +409,22 @@ register(registry.ModelSpec(
     examples=lambda: [ForceActuator(f_max=2e4, lag=0.005, command=3e3),
                       ForceActuator(f_max=5e3, command=-1.5e3)],
     sample=_sample_actuator))
+register(registry.ModelSpec(
+    "damper", "mr-bingham", MRBingham, mr_bingham_kernel_at,
+    (Param("c0", _CS, "viscous coefficient at zero current"),
+     Param("fy", "N", "yield force at zero current"),
+     Param("c0_i", "N*s/m/A", "viscous coefficient per ampere"),
+     Param("fy_i", "N/A", "yield force per ampere"),
+     Param("i_max", "A", "largest coil current"),
+     Param("lag", "s", "first-order lag of the current"),
+     Param("v0", "m/s", "velocity scale of the smoothed sign, tanh(v / v0)"),
+     Param("command", "A", "current commanded (held when no controller acts)")),
+    ("command", "c0", "c0_i", "fy", "fy_i", "i_max", "lag", "inv_lag", "inv_v0"),
+    "magnetorheological damper, Bingham model, current-dependent (Stanway et al. 1987)",
+    examples=lambda: [MRBingham(c0=2e3, fy=300.0, c0_i=4e3, fy_i=2500.0, i_max=2.0,
+                                lag=0.01, command=1.0),
+                      MRBingham(c0=1e3, fy=200.0, c0_i=3e3, fy_i=1500.0, command=0.5)],
+    sample=_sample_mr))
 register(registry.ModelSpec(
     "damper", "ideal-actuator", IdealActuator, ideal_actuator_kernel_at,
     (Param("command", "N", "force commanded (held when no controller acts)"),),

@@ -26,7 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from truckdyn.components.controlled import ForceActuator, IdealActuator, VariableDamper
+from truckdyn.components.controlled import (
+    ForceActuator,
+    IdealActuator,
+    MRBingham,
+    VariableDamper,
+)
 from truckdyn.control.laws import Feedback, LawContext, Sensors, get_law
 from truckdyn.errors import InputError
 from truckdyn.vehicle.model import ModelElement, VehicleModel
@@ -40,7 +45,7 @@ class Actuator:
     element: int  # index of the controlled element (the variable damper or the actuator)
     control: int  # index of its [[control]] entry
     law: str
-    device: str  # "ideal" | "active" | "semi"
+    device: str  # "ideal" | "active" | "semi" | "mr"
     mode: str  # "continuous" | "on-off"
     feedback: Feedback
     rel: np.ndarray  # the damper's row (relative velocity sensor)
@@ -53,7 +58,7 @@ class Actuator:
 
     @property
     def unit(self) -> str:
-        return "N s/m" if self.device == "semi" else "N"
+        return {"semi": "N s/m", "mr": "A"}.get(self.device, "N")
 
     def summary(self) -> dict[str, Any]:
         return {"damper": self.name, "control": self.control, "law": self.law,
@@ -123,7 +128,16 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
         lim = entry.limits
         for sn, fb in zip(sensors, fbs, strict=True):
             damper = elements[sn.element]
-            if lim is not None and lim.semi_active:
+            own = damper.component
+            if isinstance(own, VariableDamper | MRBingham):
+                if lim is not None:
+                    raise InputError(f"control[{k}].limits: {damper.name} is itself a "
+                                     f"controlled damper ({own.model}): its own parameters "
+                                     "are its limits")
+                el, device = sn.element, "semi" if isinstance(own, VariableDamper) else "mr"
+                lo, hi = ((own.c_min, own.c_max) if isinstance(own, VariableDamper)
+                          else (0.0, own.i_max))
+            elif lim is not None and lim.semi_active:
                 assert lim.c_min is not None and lim.c_max is not None
                 comp: Any = VariableDamper(c_min=lim.c_min, c_max=lim.c_max, lag=lim.lag)
                 elements[sn.element] = replace(damper, component=comp)
@@ -146,13 +160,15 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
             actuators.append(Actuator(sn.name, el, k, spec.name, device, entry.mode, fb, sn.rel,
                                       float(lo), float(hi), entry.sample_rate, entry.filter,
                                       float(entry.delay), linear))
-        if spec.linear and any(a.device != "semi" for a in actuators if a.control == k):
+        if spec.linear and any(a.device in ("ideal", "active") for a in actuators
+                               if a.control == k):
             if passive_lin is None:
                 passive_lin = _passive_state_space(model)
             check_stability(passive_lin, [a for a in actuators if a.control == k],
                             f"control[{k}]", entry)
 
-    semi = any(a.device == "semi" for a in actuators)
+    semi = any(a.device == "semi" and not isinstance(model.elements[a.element].component,
+                                                     VariableDamper) for a in actuators)
     _extend(model, elements, appended)
     model.controls = actuators
     if semi:
@@ -204,7 +220,7 @@ def nonlinear_controls(model: VehicleModel) -> list[str]:
     for a in model.controls:
         if a.linear:
             continue
-        why = ("a semi-active damper" if a.device == "semi" else "a limited actuator"
+        why = ("a semi-active damper" if a.device in ("semi", "mr") else "a limited actuator"
                if a.device == "active" else "sampled" if a.sample_rate is not None
                else f"law '{a.law}'")
         out.append(f"control[{a.control}] on {a.name} is not linear ({why})")

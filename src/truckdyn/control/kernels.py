@@ -9,7 +9,10 @@ elevations under the contacts, as the tyres see them) and the damper's relative 
 for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off
 (``mode = 1``) ``c_max`` when ``F_d v_r > 0`` (the damper can push the way the law asks) else
 ``c_min``; continuous (``mode = 0``) ``clip(F_d / v_r, c_min, c_max)`` when ``F_d v_r > 0`` else
-``c_min`` (the clipped law of Karnopp et al. 1974).
+``c_min`` (the clipped law of Karnopp et al. 1974); for a magnetorheological damper
+(``dev = 2``, Bingham model ``F = (c0 + c0_i I) v + (fy + fy_i I) tanh(v / v0)``) a current in
+``[0, i_max]``: on-off ``i_max`` or 0 by the same rule, continuous the current whose force is
+``F_d`` at ``v_r`` (the model inverted), clipped, 0 where ``F_d v_r <= 0``.
 
 Timing: ``every[a] = 0``: a continuous-time controller, evaluated from the state of every
 Runge-Kutta stage (no acceleration feedback, ``ga = 0``). ``every[a] = m > 0``: sampled at the
@@ -47,6 +50,7 @@ class ControlData(NamedTuple):
     ga: np.ndarray
     gr: np.ndarray  # (na, n + 1) the damper's relative velocity row
     gz: np.ndarray  # (na, n_contacts) road feedback rows
+    mp: np.ndarray  # (na, 5) MR damper model [c0, c0_i, fy, fy_i, 1/v0] (dev 2)
     alpha: np.ndarray  # (na,) sensor filter coefficient (1: none)
     nd: np.ndarray  # (na,) int64 sensor delay, samples
     buf: np.ndarray  # (na, 2, L) delay lines of F_d and v_r (scratch, zeroed)
@@ -60,13 +64,33 @@ def no_control(n: int) -> ControlData:
     e = np.zeros(0)
     r = np.zeros((0, n + 1))
     return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), r, r.copy(), r.copy(),
-                       r.copy(), np.zeros((0, 0)), e.copy(), z.copy(), np.zeros((0, 2, 1)),
-                       np.zeros((0, 2)), z.copy())
+                       r.copy(), np.zeros((0, 0)), np.zeros((0, 5)), e.copy(), z.copy(),
+                       np.zeros((0, 2, 1)), np.zeros((0, 2)), z.copy())
 
 
 @njit(cache=True, inline="always")
-def device_command(dev: int, mode: int, lo: float, hi: float, fd: float, vr: float) -> float:
-    """The command of a device for the desired force ``fd`` at relative velocity ``vr``."""
+def device_command(ctl: ControlData, a: int, fd: float, vr: float) -> float:
+    """The command of actuator ``a``'s device for the desired force ``fd`` at relative
+    velocity ``vr``."""
+    dev = ctl.dev[a]
+    mode = ctl.mode[a]
+    lo = ctl.lo[a]
+    hi = ctl.hi[a]
+    if dev == 2:
+        if fd * vr > 0.0:
+            if mode == 1:
+                return hi
+            sv = np.tanh(vr * ctl.mp[a, 4])
+            den = ctl.mp[a, 1] * vr + ctl.mp[a, 3] * sv
+            if den == 0.0:
+                return lo
+            i = (fd - ctl.mp[a, 0] * vr - ctl.mp[a, 2] * sv) / den
+            if i > hi:
+                return hi
+            if i < lo:
+                return lo
+            return i
+        return lo
     if dev == 1:
         if fd * vr > 0.0:
             if mode == 1:
@@ -101,8 +125,7 @@ def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray, zr: np.
             vr += ctl.gr[a, j] * qd[j]
         for c in range(nc):
             fd += ctl.gz[a, c] * zr[c]
-        par[ctl.el[a], 0] = device_command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], fd,
-                                           vr)
+        par[ctl.el[a], 0] = device_command(ctl, a, fd, vr)
 
 
 @njit(cache=True)
@@ -139,5 +162,4 @@ def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
             fd = ctl.buf[a, 0, j]
             vr = ctl.buf[a, 1, j]
             ctl.pos[a] = (k + 1) % nl
-        par[ctl.el[a], 0] = device_command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], fd,
-                                           vr)
+        par[ctl.el[a], 0] = device_command(ctl, a, fd, vr)

@@ -28,7 +28,7 @@ def control_extra(model: VehicleModel, cmd: np.ndarray, pw: np.ndarray,
     acts = model.controls
     data: dict[str, Any] = {
         "control_command": (("time", "actuator"), np.asarray(cmd), {
-            "units": "N s/m (semi-active) or N (actuator)",
+            "units": "N s/m (variable damper), A (MR damper) or N (actuator)",
             "long_name": "controller command"}),
         "control_power": (("time", "actuator"), np.asarray(pw), {
             "units": "W", "long_name": "power absorbed by the controlled element (F v; "

@@ -49,13 +49,17 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
     rows = {k: np.zeros((na, n_tot + 1)) for k in ("gq", "gv", "ga", "gr")}
     c_off = np.cumsum([0] + [len(m.contacts) for m in models])
     gz = np.zeros((na, int(c_off[-1])))
+    mp = np.zeros((na, 5))
     for j, (i, a) in enumerate(acts):
         where = f"control[{a.control}]" if len(models) == 1 else \
             f"vehicle {models[i].name}: control[{a.control}]"
         el[j] = e_off[i] + a.element
         every[j] = _every(a.sample_rate, dt, where)
         mode[j] = 1 if a.mode == "on-off" else 0
-        dev[j] = 1 if a.device == "semi" else 0
+        dev[j] = {"semi": 1, "mr": 2}.get(a.device, 0)
+        if a.device == "mr":
+            comp = models[i].elements[a.element].component
+            mp[j] = (comp.c0, comp.c0_i, comp.fy, comp.fy_i, 1.0 / comp.v0)
         lo[j], hi[j] = a.lo, a.hi
         sl = slice(q_off[i], q_off[i + 1])
         rows["gq"][j, sl] = a.feedback.gq
@@ -75,5 +79,5 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
                                  f"samples ({t:g} s)")
     nl = int(nd.max()) + 1
     return ControlData(el, every, mode, dev, lo, hi, rows["gq"], rows["gv"], rows["ga"],
-                       rows["gr"], gz, alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
+                       rows["gr"], gz, mp, alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
                        np.zeros(na, dtype=np.int64))
