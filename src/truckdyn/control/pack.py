@@ -31,6 +31,13 @@ def _every(rate: float | None, dt: float, where: str) -> int:
     return m
 
 
+def largest_step(model: VehicleModel) -> float:
+    """The largest time step the model's sampled controllers allow (their shortest period;
+    ``inf`` without one)."""
+    periods = [1.0 / a.sample_rate for a in model.controls if a.sample_rate is not None]
+    return min(periods, default=math.inf)
+
+
 def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
     """One run's controllers (the models stacked block-diagonally, in order)."""
     n_tot = sum(m.n_dof for m in models)

@@ -57,6 +57,9 @@ def simulate_auto(model: Any, profile: Any, speed: Any, *, dt_max: float = DT_MA
     if simulate is None:
         from truckdyn.solve.simulate import simulate
     dt_max = check_step(dt_max, "dt_max")
+    from truckdyn.control.pack import largest_step
+
+    dt_max = min(dt_max, largest_step(model))  # a sampled controller: at most its period
     out = check_output_dt(output_dt, dt_max, "output_dt", "dt_max") if output_dt is not None \
         else max(DEFAULT_OUTPUT_DT, dt_max)
     if int(max_halvings) < 0:
