@@ -227,3 +227,31 @@ def test_mr_damper_follows_the_law_where_it_can() -> None:
     assert np.allclose(f[inside], fd[inside], rtol=1e-9, atol=1e-6)
     # where the law asks for a force the damper cannot give, the current is zero
     assert np.all(i[fd * vr <= 0.0] == 0.0)
+
+
+BW = {"model": "mr-bouc-wen", "alpha_a": "14 kN/m", "alpha_b": "70 kN/m", "c0_a": "2.1 kN s/m",
+      "c0_b": "350 N s/m", "c1_a": "28 kN s/m", "c1_b": "3 kN s/m", "k0": "4.7 kN/m",
+      "gamma": 3.6e4, "beta": 3.6e4, "A": 30.0, "n": 2.0, "u_max": 2.0, "lag": "5 ms"}
+
+
+def test_bouc_wen_mr_damper_is_switched_and_dissipates() -> None:
+    """The modified Bouc-Wen MR damper (Spencer et al. 1997) under on-off skyhook: commands
+    only 0 or u_max; its hysteresis may return stored energy for an instant, but over the run
+    it dissipates; continuous mode is refused (the model is not inverted)."""
+    from truckdyn.errors import InputError
+    from truckdyn.road.generate import generate_profile
+
+    d = tomllib.loads(QT.read_text())
+    d.pop("nonlinear", None)
+    d["axles"][0]["suspension"]["damper"] = BW
+    d["control"] = [{"law": "skyhook", "mode": "on-off", "dampers": ["front"],
+                     "gain": 3e4, "sample_rate": "1 kHz"}]
+    m = assemble(parse_config(d))
+    ds = simulate(m, generate_profile("D", length=300.0, seed=4), 20.0, duration=10.0,
+                  dt=5e-4, output_dt=5e-4)  # its hysteresis relaxes in 0.3 ms
+    u = ds.control_command.values[:, 0]
+    assert set(np.unique(u)) == {0.0, 2.0}
+    assert float(np.sum(ds.control_power.values)) * 5e-4 > 0.0
+    d["control"][0]["mode"] = "continuous"
+    with pytest.raises(InputError, match=r"control\[0\]\.mode: .* switched"):
+        assemble(parse_config(d))

@@ -40,7 +40,7 @@ import numpy as np
 #: time does not depend on it).
 NPAR = 32
 #: Largest number of internal states of one element.
-MAXSTATE = 2
+MAXSTATE = 3
 #: Deflection rate (m/s) up to which :meth:`ForceElement.time_constant` bounds an element's
 #: fastest relaxation (the time-step check uses it).
 V_MAX = 1.0

@@ -19,6 +19,8 @@ once and the state is not used (its rate is zero).
   linear control theory (its force is the command, linear in the states fed back).
 * :class:`MRBingham` (``model = "mr-bingham"``): a magnetorheological damper whose command is
   the coil current (Bingham model with current-dependent parameters).
+* :class:`MRBoucWen` (``model = "mr-bouc-wen"``): the modified Bouc-Wen MR damper of Spencer
+  et al. (1997), switched by its controller.
 * :class:`IdealActuator` (``model = "ideal-actuator"``): that ideal actuator without state
   (``F = command``), what a ``[[control]]`` entry without ``limits`` uses.
 """
@@ -370,6 +372,197 @@ def _sample_mr(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarr
     return rng.uniform(-0.05, 0.05), v, np.array([rng.uniform(0.0, d.i_max)])
 
 
+# --------------------------------------------------------------------------------------------
+# magnetorheological damper, modified Bouc-Wen model (Spencer et al. 1997)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def mr_bouc_wen_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
+                          ds: np.ndarray) -> float:
+    """``p = [command, alpha_a, alpha_b, c0_a, c0_b, c1_a, c1_b, k0, k1, x0, gamma, beta, A, n,
+    u_max, lag, 1/lag]``; states ``[z, y, u]``."""
+    if p[e, 15] > 0.0:
+        u = s[o + 2]
+        ds[o + 2] = (p[e, 0] - u) * p[e, 16]
+    else:
+        u = p[e, 0]
+        ds[o + 2] = 0.0
+    if u < 0.0:
+        u = 0.0
+    elif u > p[e, 14]:
+        u = p[e, 14]
+    z = s[o]
+    y = s[o + 1]
+    al = p[e, 1] + p[e, 2] * u
+    c0 = p[e, 3] + p[e, 4] * u
+    c1 = p[e, 5] + p[e, 6] * u
+    yd = (al * z + c0 * v + p[e, 7] * (x - y)) / (c0 + c1)
+    dv = v - yd
+    az = abs(z)
+    zn1 = az ** (p[e, 13] - 1.0)
+    ds[o] = -p[e, 10] * abs(dv) * z * zn1 - p[e, 11] * dv * az * zn1 + p[e, 12] * dv
+    ds[o + 1] = yd
+    return c1 * yd + p[e, 8] * (x - p[e, 9])
+
+
+@dataclass(frozen=True)
+class MRBoucWen(ElementBase):
+    """Magnetorheological damper, the modified Bouc-Wen model of Spencer, Dyke, Sain & Carlson
+    ("Phenomenological model for magnetorheological dampers", J. Eng. Mech. 123 (1997)
+    230-238):
+
+        F  = c1 y' + k1 (x - x0),
+        y' = [alpha z + c0 x' + k0 (x - y)] / (c0 + c1),
+        z' = -gamma |x' - y'| z |z|^(n-1) - beta (x' - y') |z|^n + A (x' - y'),
+
+    with ``alpha = alpha_a + alpha_b u``, ``c0 = c0_a + c0_b u``, ``c1 = c1_a + c1_b u`` linear
+    in the command ``u`` (the paper's voltage, here any command within ``[0, u_max]``) reached
+    through the first-order lag ``lag`` (the paper's ``u' = -eta (u - v)``, ``lag = 1/eta``).
+    ``x`` is the deflection (m, extension positive), ``F`` in N tension positive, ``y`` the
+    internal displacement (m), ``z`` the evolutionary variable (N per unit ``alpha``, m here:
+    ``alpha`` in N/m); ``gamma``, ``beta`` in m^-n; ``k0`` the stiffness at high velocity,
+    ``k1`` the accumulator's, ``x0`` its initial deflection. States ``[z, y, u]``; at rest
+    ``[0, x, command]``. The command is switched (the model is not inverted): with
+    ``mode = "on-off"`` the controller gives ``u_max`` where ``F_d v_r > 0``, else 0.
+    """
+
+    alpha_a: float
+    c0_a: float
+    c1_a: float
+    k0: float
+    gamma: float
+    beta: float
+    A: float
+    alpha_b: float = 0.0
+    c0_b: float = 0.0
+    c1_b: float = 0.0
+    k1: float = 0.0
+    x0: float = 0.0
+    n: float = 2.0
+    u_max: float = 1.0
+    lag: float = 0.0
+    command: float = 0.0
+
+    kind: ClassVar[int] = K.MR_BOUC_WEN
+    n_states: ClassVar[int] = 3
+    model: ClassVar[str] = "mr-bouc-wen"
+
+    def __post_init__(self) -> None:
+        for name in ("alpha_a", "c0_a", "k0", "gamma", "beta", "A", "alpha_b", "c0_b", "c1_b",
+                     "k1", "u_max", "lag"):
+            object.__setattr__(self, name, _check(name, getattr(self, name)))
+        c1a = float(self.c1_a)
+        if not (math.isfinite(c1a) and c1a > 0):
+            raise InputError(f"c1_a: must be finite and > 0, got {self.c1_a!r}")
+        object.__setattr__(self, "c1_a", c1a)
+        n = float(self.n)
+        if not (math.isfinite(n) and n >= 1.0):
+            raise InputError(f"n: must be >= 1, got {self.n!r}")
+        object.__setattr__(self, "n", n)
+        object.__setattr__(self, "x0", float(self.x0))
+        cmd = float(self.command)
+        if not 0.0 <= cmd <= self.u_max:
+            raise InputError(f"command: within [0, u_max = {self.u_max:g}], got "
+                             f"{self.command!r}")
+        object.__setattr__(self, "command", cmd)
+
+    def packed(self) -> np.ndarray:
+        return pack([self.command, self.alpha_a, self.alpha_b, self.c0_a, self.c0_b, self.c1_a,
+                     self.c1_b, self.k0, self.k1, self.x0, self.gamma, self.beta, self.A,
+                     self.n, self.u_max, *_lag_row(self.lag)])
+
+    def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
+        return np.array([0.0, x, self.command])
+
+    def _u(self, s: np.ndarray) -> float:
+        u = float(s[2]) if self.lag > 0 else self.command
+        return min(max(u, 0.0), self.u_max)
+
+    def _terms(self, x: float, v: float, s: np.ndarray) -> tuple[float, ...]:
+        u = self._u(s)
+        al = self.alpha_a + self.alpha_b * u
+        c0 = self.c0_a + self.c0_b * u
+        c1 = self.c1_a + self.c1_b * u
+        z, y = float(s[0]), float(s[1])
+        yd = (al * z + c0 * v + self.k0 * (x - y)) / (c0 + c1)
+        return u, al, c0, c1, z, y, yd
+
+    def force(self, x: float, v: float, s: np.ndarray | None = None) -> float:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        _, _, _, c1, _, _, yd = self._terms(x, v, s)
+        return c1 * yd + self.k1 * (x - self.x0)
+
+    def state_rate(self, x: float, v: float, s: np.ndarray | None = None) -> np.ndarray:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        _, _, _, _, z, _, yd = self._terms(x, v, s)
+        dv = v - yd
+        az = abs(z)
+        zn1 = az ** (self.n - 1.0)
+        zd = -self.gamma * abs(dv) * z * zn1 - self.beta * dv * az * zn1 + self.A * dv
+        ud = (self.command - float(s[2])) / self.lag if self.lag > 0 else 0.0
+        return np.array([zd, yd, ud])
+
+    def is_linear(self) -> bool:
+        return False
+
+    def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
+                  ) -> Linearization:
+        s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
+        u, al, c0, c1, z, _, yd = self._terms(x, v, s)
+        d = c0 + c1
+        inside = self.lag > 0 and 0.0 < float(s[2]) < self.u_max
+        # y' = yd over (x, v, z, y, u)
+        yx, yv, yz, yy = self.k0 / d, c0 / d, al / d, -self.k0 / d
+        yu = ((self.alpha_b * z + self.c0_b * v - yd * (self.c0_b + self.c1_b)) / d
+              if inside else 0.0)
+        dv = v - yd
+        az = abs(z)
+        n = self.n
+        zn1 = az ** (n - 1.0)
+        sg = 1.0 if dv > 0 else -1.0 if dv < 0 else 0.0
+        zdv = -self.gamma * sg * z * zn1 - self.beta * az * zn1 + self.A
+        zn1d = n * zn1  # d(z |z|^(n-1))/dz and d|z|^n/dz / sgn z
+        zz = -self.gamma * abs(dv) * zn1d - self.beta * dv * zn1d * (1.0 if z >= 0 else -1.0)
+        f_s = np.array([c1 * yz, c1 * yy, (self.c1_b * yd + c1 * yu) if inside else 0.0])
+        s_x = np.array([zdv * (-yx), yx, 0.0])
+        s_v = np.array([zdv * (1.0 - yv), yv, 0.0])
+        s_s = np.array([[zz - zdv * yz, -zdv * yy, -zdv * yu],
+                        [yz, yy, yu],
+                        [0.0, 0.0, -1.0 / self.lag if self.lag > 0 else 0.0]])
+        return Linearization(c1 * yx + self.k1, c1 * yv, f_s, s_x, s_v, s_s)
+
+    def z_max(self) -> float:
+        """The largest ``|z|`` under monotone loading, ``(A / (beta + gamma))^(1/n)``."""
+        bg = self.beta + self.gamma
+        return (self.A / bg) ** (1.0 / self.n) if bg > 0 else math.inf
+
+    def time_constant(self, v_max: float = V_MAX) -> float:
+        """Smallest relaxation time (s) for rates up to ``v_max``, ``|z| <= z_max``, the whole
+        command range and an internal lag ``|x - y| <= 2 cm``: the largest ``|eigenvalue|`` of
+        the state Jacobian on a grid of that range, with a 25 % margin."""
+        zm = self.z_max()
+        zm = zm if math.isfinite(zm) else 0.05
+        worst = 1.0 / self.lag if self.lag > 0 else 0.0
+        for u in np.linspace(0.0, self.u_max, 3):
+            el = self if self.lag > 0 else MRBoucWen(**{**self.params(), "command": u})
+            for v in np.linspace(-v_max, v_max, 9):
+                for z in np.linspace(-zm, zm, 9):
+                    for dxy in (-0.02, 0.0, 0.02):
+                        st = np.array([z, -dxy, u])
+                        lam = np.linalg.eigvals(el.linearize(0.0, float(v), st).s_s)
+                        worst = max(worst, float(np.max(np.abs(lam))))
+        return 1.0 / (1.25 * worst) if worst > 0 else math.inf
+
+
+def _sample_bw(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
+    zm = d.z_max() if math.isfinite(d.z_max()) else 0.05
+    x = rng.uniform(-0.05, 0.05)
+    s = np.array([rng.uniform(-zm, zm), x - rng.uniform(-0.02, 0.02),
+                  rng.uniform(0.0, d.u_max)])
+    if d.lag == 0:
+        s[2] = d.command
+    return x, rng.uniform(-1.0, 1.0), s
+
+
 def _sample_ideal(rng: np.random.Generator, d: Any) -> tuple[float, float, np.ndarray]:
     return rng.uniform(-0.05, 0.05), rng.uniform(-1.0, 1.0), np.zeros(0)
 
@@ -425,6 +618,34 @@ register(registry.ModelSpec(
                                 lag=0.01, command=1.0),
                       MRBingham(c0=1e3, fy=200.0, c0_i=3e3, fy_i=1500.0, command=0.5)],
     sample=_sample_mr))
+register(registry.ModelSpec(
+    "damper", "mr-bouc-wen", MRBoucWen, mr_bouc_wen_kernel_at,
+    (Param("alpha_a", "N/m", "Bouc-Wen stiffness at zero command"),
+     Param("c0_a", _CS, "viscous coefficient at high velocity, zero command"),
+     Param("c1_a", _CS, "viscous coefficient at low velocity, zero command"),
+     Param("k0", "N/m", "stiffness at high velocity"),
+     Param("gamma", "m**-{n}", "Bouc-Wen gamma"),
+     Param("beta", "m**-{n}", "Bouc-Wen beta"),
+     Param("A", "", "Bouc-Wen A"),
+     Param("alpha_b", "N/m", "alpha per unit command"),
+     Param("c0_b", _CS, "c0 per unit command"),
+     Param("c1_b", _CS, "c1 per unit command"),
+     Param("k1", "N/m", "accumulator stiffness"),
+     Param("x0", "m", "accumulator's initial deflection"),
+     Param("n", "", "Bouc-Wen exponent, >= 1"),
+     Param("u_max", "", "largest command (the paper's voltage, V)"),
+     Param("lag", "s", "first-order lag of the command (1 / eta)"),
+     Param("command", "", "command (held when no controller acts)")),
+    ("command", "alpha_a", "alpha_b", "c0_a", "c0_b", "c1_a", "c1_b", "k0", "k1", "x0",
+     "gamma", "beta", "A", "n", "u_max", "lag", "inv_lag"),
+    "magnetorheological damper, modified Bouc-Wen model (Spencer et al. 1997)",
+    examples=lambda: [MRBoucWen(alpha_a=1.4e4, alpha_b=7e4, c0_a=2.1e3, c0_b=350.0,
+                                c1_a=2.8e4, c1_b=3e3, k0=4.7e3, k1=500.0, gamma=3.6e4,
+                                beta=3.6e4, A=30.0, n=2.0, u_max=2.0, lag=0.005, command=1.0),
+                      MRBoucWen(alpha_a=1e4, alpha_b=5e4, c0_a=2e3, c0_b=300.0, c1_a=2e4,
+                                c1_b=2e3, k0=4e3, gamma=2e4, beta=3e4, A=20.0, n=2.0,
+                                u_max=2.0, command=0.5)],
+    sample=_sample_bw))
 register(registry.ModelSpec(
     "damper", "ideal-actuator", IdealActuator, ideal_actuator_kernel_at,
     (Param("command", "N", "force commanded (held when no controller acts)"),),

@@ -30,8 +30,12 @@ from truckdyn.components.controlled import (
     ForceActuator,
     IdealActuator,
     MRBingham,
+    MRBoucWen,
     VariableDamper,
 )
+
+#: controlled dampers that are commanded directly (their parameters are their limits)
+_DEVICES = {VariableDamper: "semi", MRBingham: "mr", MRBoucWen: "mr-bw"}
 from truckdyn.control.laws import Feedback, LawContext, Sensors, get_law
 from truckdyn.errors import InputError
 from truckdyn.vehicle.model import ModelElement, VehicleModel
@@ -45,7 +49,7 @@ class Actuator:
     element: int  # index of the controlled element (the variable damper or the actuator)
     control: int  # index of its [[control]] entry
     law: str
-    device: str  # "ideal" | "active" | "semi" | "mr"
+    device: str  # "ideal" | "active" | "semi" | "mr" | "mr-bw"
     mode: str  # "continuous" | "on-off"
     feedback: Feedback
     rel: np.ndarray  # the damper's row (relative velocity sensor)
@@ -58,7 +62,7 @@ class Actuator:
 
     @property
     def unit(self) -> str:
-        return {"semi": "N s/m", "mr": "A"}.get(self.device, "N")
+        return {"semi": "N s/m", "mr": "A", "mr-bw": "1"}.get(self.device, "N")
 
     def summary(self) -> dict[str, Any]:
         return {"damper": self.name, "control": self.control, "law": self.law,
@@ -129,14 +133,18 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
         for sn, fb in zip(sensors, fbs, strict=True):
             damper = elements[sn.element]
             own = damper.component
-            if isinstance(own, VariableDamper | MRBingham):
+            if type(own) in _DEVICES:
                 if lim is not None:
                     raise InputError(f"control[{k}].limits: {damper.name} is itself a "
                                      f"controlled damper ({own.model}): its own parameters "
                                      "are its limits")
-                el, device = sn.element, "semi" if isinstance(own, VariableDamper) else "mr"
+                el, device = sn.element, _DEVICES[type(own)]
                 lo, hi = ((own.c_min, own.c_max) if isinstance(own, VariableDamper)
-                          else (0.0, own.i_max))
+                          else (0.0, own.i_max) if isinstance(own, MRBingham)
+                          else (0.0, own.u_max))
+                if device == "mr-bw" and entry.mode != "on-off":
+                    raise InputError(f"control[{k}].mode: {damper.name} is a modified "
+                                     "Bouc-Wen MR damper, switched: give mode = \"on-off\"")
             elif lim is not None and lim.semi_active:
                 assert lim.c_min is not None and lim.c_max is not None
                 comp: Any = VariableDamper(c_min=lim.c_min, c_max=lim.c_max, lag=lim.lag)
@@ -155,6 +163,10 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
                 el = len(elements) + len(appended)
                 appended.append((sn.element, act))
                 lo, hi = -fmax, fmax
+            if entry.mode == "on-off" and device in ("ideal", "active"):
+                raise InputError(f"control[{k}].mode: on-off switches a semi-active damper "
+                                 "between its limits: give limits = { c_min = ..., c_max = "
+                                 "... } (or control an MR damper)")
             linear = (spec.linear and device == "ideal" and entry.sample_rate is None
                       and not np.any(fb.ga))
             actuators.append(Actuator(sn.name, el, k, spec.name, device, entry.mode, fb, sn.rel,
@@ -193,7 +205,7 @@ def _extend(model: VehicleModel, elements: list[ModelElement],
 def kept_controls(controls: list[Actuator], elements: list[ModelElement]) -> list[Actuator]:
     """The actuators whose elements are still controlled devices in ``elements`` (a linear
     equivalent replaces a variable damper by a describing function: its control is dropped)."""
-    ok = (IdealActuator, ForceActuator, VariableDamper)
+    ok = (IdealActuator, ForceActuator, *_DEVICES)
     return [a for a in controls
             if a.element < len(elements) and isinstance(elements[a.element].component, ok)]
 
@@ -220,7 +232,8 @@ def nonlinear_controls(model: VehicleModel) -> list[str]:
     for a in model.controls:
         if a.linear:
             continue
-        why = ("a semi-active damper" if a.device in ("semi", "mr") else "a limited actuator"
+        why = ("a semi-active damper" if a.device in ("semi", "mr", "mr-bw")
+               else "a limited actuator"
                if a.device == "active" else "sampled" if a.sample_rate is not None
                else f"law '{a.law}'")
         out.append(f"control[{a.control}] on {a.name} is not linear ({why})")

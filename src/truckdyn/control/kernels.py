@@ -12,7 +12,8 @@ for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]
 ``c_min`` (the clipped law of Karnopp et al. 1974); for a magnetorheological damper
 (``dev = 2``, Bingham model ``F = (c0 + c0_i I) v + (fy + fy_i I) tanh(v / v0)``) a current in
 ``[0, i_max]``: on-off ``i_max`` or 0 by the same rule, continuous the current whose force is
-``F_d`` at ``v_r`` (the model inverted), clipped, 0 where ``F_d v_r <= 0``.
+``F_d`` at ``v_r`` (the model inverted), clipped, 0 where ``F_d v_r <= 0``; for a modified
+Bouc-Wen MR damper (``dev = 3``) ``u_max`` where ``F_d v_r > 0``, else 0 (switched).
 
 Timing: ``every[a] = 0``: a continuous-time controller, evaluated from the state of every
 Runge-Kutta stage (no acceleration feedback, ``ga = 0``). ``every[a] = m > 0``: sampled at the
@@ -76,6 +77,8 @@ def device_command(ctl: ControlData, a: int, fd: float, vr: float) -> float:
     mode = ctl.mode[a]
     lo = ctl.lo[a]
     hi = ctl.hi[a]
+    if dev == 3:  # switched (a modified Bouc-Wen MR damper)
+        return hi if fd * vr > 0.0 else lo
     if dev == 2:
         if fd * vr > 0.0:
             if mode == 1:

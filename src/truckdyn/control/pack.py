@@ -63,7 +63,7 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
         el[j] = e_off[i] + a.element
         every[j] = _every(a.sample_rate, dt, where)
         mode[j] = 1 if a.mode == "on-off" else 0
-        dev[j] = {"semi": 1, "mr": 2}.get(a.device, 0)
+        dev[j] = {"semi": 1, "mr": 2, "mr-bw": 3}.get(a.device, 0)
         if a.device == "mr":
             comp = models[i].elements[a.element].component
             mp[j] = (comp.c0, comp.c0_i, comp.fy, comp.fy_i, 1.0 / comp.v0)

@@ -115,7 +115,4 @@ class Control(_Strict):
             raise ValueError(f"law: unknown {self.law!r} (one of {', '.join(law_names())})")
         if self.sample_rate is None and (self.filter is not None or self.delay > 0):
             raise ValueError("filter and delay: need a sample_rate (a sampled controller)")
-        if self.mode == "on-off" and (self.limits is None or not self.limits.semi_active):
-            raise ValueError("mode: on-off switches a semi-active damper between c_min and "
-                             "c_max: give limits = { c_min = ..., c_max = ... }")
         return self
