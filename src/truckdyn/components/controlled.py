@@ -507,7 +507,7 @@ class MRBoucWen(ElementBase):
     def linearize(self, x: float, v: float = 0.0, s: np.ndarray | None = None
                   ) -> Linearization:
         s = self.initial_state(x) if s is None else np.asarray(s, dtype=float)
-        u, al, c0, c1, z, _, yd = self._terms(x, v, s)
+        _, al, c0, c1, z, _, yd = self._terms(x, v, s)
         d = c0 + c1
         inside = self.lag > 0 and 0.0 < float(s[2]) < self.u_max
         # y' = yd over (x, v, z, y, u)

@@ -33,12 +33,12 @@ from truckdyn.components.controlled import (
     MRBoucWen,
     VariableDamper,
 )
-
-#: controlled dampers that are commanded directly (their parameters are their limits)
-_DEVICES = {VariableDamper: "semi", MRBingham: "mr", MRBoucWen: "mr-bw"}
 from truckdyn.control.laws import Feedback, LawContext, Sensors, get_law
 from truckdyn.errors import InputError
 from truckdyn.vehicle.model import ModelElement, VehicleModel
+
+#: controlled dampers that are commanded directly (their parameters are their limits)
+_DEVICES = {VariableDamper: "semi", MRBingham: "mr", MRBoucWen: "mr-bw"}
 
 
 @dataclass
