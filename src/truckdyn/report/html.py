@@ -541,9 +541,12 @@ def _run_title(ds: xr.Dataset, ev: RunEvaluation) -> str:
 def run_report_body(ds: xr.Dataset, ev: RunEvaluation, skip: float | None,
                     heading: int = 2) -> str:
     """The sections of one run (vehicle, road, metrics, verdicts, plots)."""
+    from truckdyn.report.control_plots import control_section
+
     hd = f"h{heading}"
     return "\n".join([vehicle_section(ds, hd), road_section(ds, hd), metrics_section(ev, hd),
-                      verdicts_section(ev, hd, ds), run_figures(ds, skip, hd)])
+                      verdicts_section(ev, hd, ds), control_section(ds, skip, hd),
+                      run_figures(ds, skip, hd)])
 
 
 # ------------------------------------------------------------------ folder / study report

@@ -23,6 +23,9 @@ the reports and the frequency domain use the same values under the same names:
 * ``structure`` (runs on structures): ``max_displacement_m``, ``midspan_displacement_min_m``
   per span, the dynamic amplification ``daf`` (:func:`truckdyn.analysis.chapter.
   structure_metrics`).
+* ``control`` (controlled vehicles) by controlled damper: the energy it dissipated and
+  supplied (J), its mean absorbed power (W) and its command's mean and RMS
+  (:mod:`truckdyn.control.metrics`).
 """
 
 from __future__ import annotations
@@ -81,8 +84,9 @@ def metrics_of(ev: Any) -> dict[str, Any]:
 def run_metrics(ds: xr.Dataset, skip: float | None = None) -> dict[str, Any]:
     """The ``metrics`` dict of a run dataset (see the module docstring); ``skip`` in s."""
     from truckdyn.analysis.chapter import evaluate_run
+    from truckdyn.control.metrics import add_control_metrics
 
-    return metrics_of(evaluate_run(ds, skip=skip))
+    return add_control_metrics(metrics_of(evaluate_run(ds, skip=skip)), ds)
 
 
 def flatten(metrics: dict[str, Any]) -> dict[str, float]:
