@@ -15,6 +15,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+#: the metrics of each controlled damper (their names in ``metrics["control"][damper]``)
+CONTROL_METRICS = ("energy_dissipated_J", "energy_supplied_J", "mean_power_W", "command_mean",
+                   "command_rms")
+
 
 def control_metrics(ds: xr.Dataset, skip: float) -> dict[str, dict[str, float]]:
     """The metrics above for every actuator of ``ds`` (empty without controllers)."""

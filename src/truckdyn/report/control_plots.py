@@ -117,11 +117,41 @@ def pareto_figure(points: Sequence[tuple[str, float, float]], xlabel: str, ylabe
         ax.annotate(lb, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
     front = pareto_front(xs, ys)
     order = front[np.argsort(xs[front])]
-    ax.plot(xs[order], ys[order], "-", color="C3", lw=1.0, label="Pareto front")
+    ax.plot(xs[order], ys[order], "o-", color="C3", ms=6, mfc="none", lw=1.0,
+            label="Pareto front")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
     return fig
+
+
+def pareto_from_store(store: Any, comfort: str = "ride.cg.aw_m_s2",
+                      friendliness: str = "axles.*.dlc") -> Figure:
+    """The Pareto plot of a study store (e.g. ``control_pareto``): ``comfort`` against
+    ``friendliness`` (a metric, or a pattern whose metrics are averaged: the mean DLC of the
+    axles by default) for every successful scenario, labelled by its varied parameters."""
+    import fnmatch
+
+    from truckdyn.errors import InputError
+    from truckdyn.study.summarize import summarize_store
+
+    _, df = summarize_store(store)
+    cols = [c for c in df.columns if fnmatch.fnmatchcase(c, friendliness)]
+    if comfort not in df.columns or not cols:
+        raise InputError(f"{store}: no metric {comfort!r} or {friendliness!r} in the store")
+    params = [c for c in df.columns if c.startswith("param.")]
+    y = df[cols].to_numpy(dtype=float).mean(axis=1)
+    pts = [(", ".join(f"{_num(r[c])}" for c in params), float(r[comfort]), float(yy))
+           for (_, r), yy in zip(df.iterrows(), y, strict=True)]
+    what = friendliness if len(cols) == 1 else f"mean of {friendliness}"
+    return pareto_figure(pts, comfort, what)
+
+
+def _num(v: Any) -> str:
+    try:
+        return f"{float(v):.3g}"
+    except (TypeError, ValueError):
+        return str(v)
 
 
 def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -136,5 +166,5 @@ def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-__all__ = ["comparison_section", "control_section", "pareto_figure", "pareto_front",
-           "plot_control"]
+__all__ = ["comparison_section", "control_section", "pareto_figure", "pareto_from_store",
+           "pareto_front", "plot_control"]

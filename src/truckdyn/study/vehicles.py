@@ -120,7 +120,7 @@ def metric_catalog(model: Any) -> tuple[list[str], list[str]]:
     Defaults are the flattened :func:`truckdyn.solve.summary.run_metrics` (``body.<name>``,
     ``axles.<axle>.<name>``); extras are the fourth-power dynamic load stress factor
     ``axles.<axle>.dlsf`` and the ISO 2631-1 ride metrics ``ride.<point>.<name>`` of the body
-    CG and, when there is one, the seat.
+    CG and, when there is one, the seat, and the controlled dampers' ``control.<damper>.<name>``.
     """
     base = ["body.accel_rms_m_s2"]
     if "theta" in model.dofs:
@@ -135,6 +135,10 @@ def metric_catalog(model: Any) -> tuple[list[str], list[str]]:
     extra = [f"axles.{a}.dlsf" for a in model.axles]
     for point in ("cg", "seat") if has_seat else ("cg",):
         extra += [f"ride.{point}.{m}" for m in RIDE_METRICS]
+    from truckdyn.control.metrics import CONTROL_METRICS
+
+    for act in model.controls:  # controlled dampers (truckdyn.control.metrics)
+        extra += [f"control.{act.name}.{m}" for m in CONTROL_METRICS]
     return base, extra
 
 
