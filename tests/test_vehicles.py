@@ -392,9 +392,11 @@ def test_engine_right_hand_side_has_no_reference_counting() -> None:
     rd = engine.still_road(nc, 1)
     sd = engine.NO_STRUCTURE
     e0 = np.zeros(0)
-    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, rd, sd, np.zeros(nc),
-            np.zeros(nc), np.zeros((nc, 0)), np.zeros((nc, 0)), np.zeros(nc, dtype=np.int64),
-            e0, qdd, dst, np.zeros(0), xe, fe)
+    from truckdyn.control.kernels import no_control
+
+    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, no_control(n), rd, sd,
+            np.zeros(nc), np.zeros(nc), np.zeros((nc, 0)), np.zeros((nc, 0)),
+            np.zeros(nc, dtype=np.int64), e0, qdd, dst, np.zeros(0), xe, fe, np.zeros(ne))
     engine._rhs(*args)
     # at rest in static equilibrium on a flat road: no acceleration, no state rates
     assert np.abs(qdd).max() < 1e-9 and np.abs(dst).max() < 1e-9
