@@ -2,8 +2,8 @@
 
 The nonlinear spatial three-axle truck with a balanced tandem (``three-axle-balanced-spatial``:
 Besinger dampers and Fancher leaf springs on every axle side) on an ISO class C road at
-60 km/h, 60 s, the whole ``simulate`` call (road, engine, labelled Dataset), best of 3 after
-compilation:
+60 km/h, 60 s, the whole ``simulate`` call (road, engine, labelled Dataset), best of 5 after
+compilation (wall and CPU time; real-time factors from the CPU time):
 
 * passive, at the step of the controlled runs (1 ms: a 1 kHz controller samples every step)
   and at the engine's usual 4 ms;
@@ -38,14 +38,17 @@ def controlled(entry: dict[str, Any]) -> Any:
     return assemble(parse_config(raw, NAME), base_dir)
 
 
-def best(model: Any, road: Any, dt: float, repeat: int = 3) -> float:
+def best(model: Any, road: Any, dt: float, repeat: int = 5) -> tuple[float, float]:
+    """Best wall time and best CPU time of the process (s) over ``repeat`` runs: on a shared
+    machine the CPU time is the steadier figure (the engine runs on one thread)."""
     simulate(model, road, 16.67, duration=2.0, dt=dt)  # compiled
-    times = []
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         simulate(model, road, 16.67, duration=DURATION, dt=dt)
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu)
 
 
 def main() -> None:
@@ -64,14 +67,16 @@ def main() -> None:
             {"law": "skyhook", "gain": "2e4 N s/m"}), 1e-3),
     ]
     ref = None
-    print(f"{NAME}, class C, 60 km/h, {DURATION:g} s (best of 3)")
-    print(f"{'case':42s} {'dt':>6s} {'time':>9s} {'x real time':>12s} {'vs passive 1 ms':>16s}")
+    print(f"{NAME}, class C, 60 km/h, {DURATION:g} s (best of 5; CPU time of the process)")
+    print(f"{'case':42s} {'dt':>6s} {'wall':>9s} {'CPU':>9s} {'x real time':>12s} "
+          f"{'vs passive 1 ms':>16s}")
     for label, model, dt in cases:
-        t = best(model, road, dt)
+        w, t = best(model, road, dt)
         if label == "passive" and dt == 1e-3:
             ref = t
         rel = "" if ref is None or label == "passive" else f"{(t / ref - 1) * 100:+.0f} %"
-        print(f"{label:42s} {dt * 1e3:4g}ms {t * 1e3:7.1f}ms {DURATION / t:12.0f} {rel:>16s}")
+        print(f"{label:42s} {dt * 1e3:4g}ms {w * 1e3:7.1f}ms {t * 1e3:7.1f}ms "
+              f"{DURATION / t:12.0f} {rel:>16s}")
 
 
 if __name__ == "__main__":

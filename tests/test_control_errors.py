@@ -122,3 +122,20 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: Any) -> Non
     assert "Traceback" not in err
     lines = [ln for ln in err.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and "control[0].dampers[0]: unknown damper 'middle'" in lines[0]
+
+
+def test_several_controllers_are_checked_together() -> None:
+    """Two entries on different axles: each loop and both together are checked (stable
+    here: skyhook and a mild groundhook; both linear, so the vehicle stays linear)."""
+    from truckdyn.vehicle.assemble import assemble, parse_config
+    from truckdyn.vehicle.library import load_config
+
+    raw, base_dir, _ = load_config("three-axle-balanced-planar")
+    raw["control"] = [{"law": "skyhook", "dampers": ["front"], "gain": "2e4 N s/m"},
+                      {"law": "groundhook", "dampers": ["middle", "rear"],
+                       "gain": "3e3 N s/m"}]
+    m = assemble(parse_config(raw), base_dir)
+    assert len(m.controls) == 3
+    raw["control"][1]["gain"] = "-4e4 N s/m"
+    with pytest.raises(InputError, match=r"control\[1\]\.gain: the closed loop is unstable"):
+        assemble(parse_config(raw), base_dir)

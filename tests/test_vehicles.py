@@ -394,7 +394,8 @@ def test_engine_right_hand_side_has_no_reference_counting() -> None:
     e0 = np.zeros(0)
     from truckdyn.control.kernels import no_control
 
-    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, no_control(n), rd, sd,
+    ctl = no_control(n)
+    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, ctl.cc, ctl.cv, rd, sd,
             np.zeros(nc), np.zeros(nc), np.zeros((nc, 0)), np.zeros((nc, 0)),
             np.zeros(nc, dtype=np.int64), e0, qdd, dst, np.zeros(0), xe, fe, np.zeros(ne))
     engine._rhs(*args)

@@ -1,4 +1,8 @@
-"""Controlled force elements: a semi-active variable damper and an active force actuator.
+"""Controlled force elements: semi-active dampers and force actuators.
+
+They form the registry's family ``"controlled"`` (the last in the compiled dispatch, so the
+passive elements' kernels are reached without testing their codes; a suspension's ``damper``
+table accepts them).
 
 Their force follows a **command** that the controllers of the engine write into slot
 :data:`COMMAND_SLOT` of the element's packed row (:mod:`truckdyn.control`); the ``command``
@@ -581,7 +585,7 @@ def _sample_actuator(rng: np.random.Generator, d: Any) -> tuple[float, float, np
 
 _CS = "N*s/m"
 register(registry.ModelSpec(
-    "damper", "variable", VariableDamper, variable_kernel_at,
+    "controlled", "variable", VariableDamper, variable_kernel_at,
     (Param("c_min", _CS, "smallest damping coefficient (>= 0)"),
      Param("c_max", _CS, "largest damping coefficient"),
      Param("lag", "s", "first-order lag of the coefficient (valve or current response)"),
@@ -593,7 +597,7 @@ register(registry.ModelSpec(
                       VariableDamper(c_min=2e3, c_max=2e4, command=8e3)],
     sample=_sample_variable))
 register(registry.ModelSpec(
-    "damper", "actuator", ForceActuator, actuator_kernel_at,
+    "controlled", "actuator", ForceActuator, actuator_kernel_at,
     (Param("f_max", "N", "largest force (inf: none)"),
      Param("lag", "s", "first-order lag of the force (1 / (2 pi bandwidth))"),
      Param("command", "N", "force commanded (held when no controller acts)")),
@@ -603,7 +607,7 @@ register(registry.ModelSpec(
                       ForceActuator(f_max=5e3, command=-1.5e3)],
     sample=_sample_actuator))
 register(registry.ModelSpec(
-    "damper", "mr-bingham", MRBingham, mr_bingham_kernel_at,
+    "controlled", "mr-bingham", MRBingham, mr_bingham_kernel_at,
     (Param("c0", _CS, "viscous coefficient at zero current"),
      Param("fy", "N", "yield force at zero current"),
      Param("c0_i", "N*s/m/A", "viscous coefficient per ampere"),
@@ -619,7 +623,7 @@ register(registry.ModelSpec(
                       MRBingham(c0=1e3, fy=200.0, c0_i=3e3, fy_i=1500.0, command=0.5)],
     sample=_sample_mr))
 register(registry.ModelSpec(
-    "damper", "mr-bouc-wen", MRBoucWen, mr_bouc_wen_kernel_at,
+    "controlled", "mr-bouc-wen", MRBoucWen, mr_bouc_wen_kernel_at,
     (Param("alpha_a", "N/m", "Bouc-Wen stiffness at zero command"),
      Param("c0_a", _CS, "viscous coefficient at high velocity, zero command"),
      Param("c1_a", _CS, "viscous coefficient at low velocity, zero command"),
@@ -647,7 +651,7 @@ register(registry.ModelSpec(
                                 u_max=2.0, command=0.5)],
     sample=_sample_bw))
 register(registry.ModelSpec(
-    "damper", "ideal-actuator", IdealActuator, ideal_actuator_kernel_at,
+    "controlled", "ideal-actuator", IdealActuator, ideal_actuator_kernel_at,
     (Param("command", "N", "force commanded (held when no controller acts)"),),
     ("command",),
     "ideal force actuator F = command (no limit, no lag)",

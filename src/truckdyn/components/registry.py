@@ -55,6 +55,8 @@ FAMILIES = {
     "spring": "suspension springs: steel, leaf, air, stops (force from the deflection)",
     "tire": "tyre vertical force at the road contact",
     "internal": "elements truckdyn builds itself (linear equivalents); not written in files",
+    "controlled": "commanded by a controller ([[control]]): semi-active dampers, actuators; "
+                  "accepted as a suspension's damper",
 }
 
 

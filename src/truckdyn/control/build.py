@@ -179,6 +179,10 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
             check_stability(passive_lin, [a for a in actuators if a.control == k],
                             f"control[{k}]", entry)
 
+    lin = [a for a in actuators if get_law(a.law).linear and a.device in ("ideal", "active")]
+    if len({a.control for a in lin}) > 1:  # each loop was stable alone: all of them together
+        assert passive_lin is not None
+        check_stability(passive_lin, lin, "control", None)
     semi = any(a.device == "semi" and not isinstance(model.elements[a.element].component,
                                                      VariableDamper) for a in actuators)
     _extend(model, elements, appended)
@@ -267,11 +271,15 @@ def closed_loop(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
 
 def check_stability(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator], where: str,
                     entry: Any) -> None:
-    """InputError when the linearised loop of ``acts`` is unstable (module docstring)."""
+    """InputError when the linearised loop of ``acts`` is unstable (module docstring);
+    ``entry`` None: several entries' actuators together (continuous time)."""
     from scipy.linalg import expm
 
     a, bu, kk = closed_loop(passive, acts)
-    key = f"{where}.weights" if entry.law == "lqr" else f"{where}.gain"
+    if entry is None:
+        key = f"{where}: the controllers together"
+    else:
+        key = f"{where}.weights" if entry.law == "lqr" else f"{where}.gain"
     acl = a + bu @ kk
     lam = np.linalg.eigvals(acl)
     scale = 1.0 + float(np.max(np.abs(lam)))
@@ -280,7 +288,7 @@ def check_stability(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
         raise InputError(f"{key}: the closed loop is unstable (a mode at "
                          f"{abs(worst.imag) / (2 * math.pi):.3g} Hz grows at "
                          f"{worst.real:.3g} 1/s); lower the gain or change its sign")
-    fs = entry.sample_rate
+    fs = None if entry is None else entry.sample_rate
     if fs is not None:
         t = 1.0 / fs
         m = a.shape[0]

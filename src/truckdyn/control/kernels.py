@@ -52,11 +52,22 @@ class ControlData(NamedTuple):
     gr: np.ndarray  # (na, n + 1) the damper's relative velocity row
     gz: np.ndarray  # (na, n_contacts) road feedback rows
     mp: np.ndarray  # (na, 5) MR damper model [c0, c0_i, fy, fy_i, 1/v0] (dev 2)
+    ix: np.ndarray  # (na, w) int64 coordinates the rows use (padding: the sink slot n)
+    nzr: np.ndarray  # (na,) int64 1 when the actuator has road feedback
     alpha: np.ndarray  # (na,) sensor filter coefficient (1: none)
     nd: np.ndarray  # (na,) int64 sensor delay, samples
     buf: np.ndarray  # (na, 2, L) delay lines of F_d and v_r (scratch, zeroed)
     fs: np.ndarray  # (na, 2) filter states (scratch, zeroed)
     pos: np.ndarray  # (na,) int64 delay-line positions (scratch)
+    cc: np.ndarray  # (na, 5 + w) int64 [el, every, dev, mode, nzr, ix...]: what the
+    cv: np.ndarray  # continuous controllers need, in two arrays (the engine's right-hand side
+    # takes them as two arguments, not nineteen): cv (na, 7 + 3 (n + 1) + n_contacts) float
+    # [lo, hi, mp (5), gq, gv, gr, gz]
+
+
+#: first columns of the packed rows ``cc`` and ``cv``
+CC_IX = 5
+CV_G = 7
 
 
 def no_control(n: int) -> ControlData:
@@ -65,29 +76,34 @@ def no_control(n: int) -> ControlData:
     e = np.zeros(0)
     r = np.zeros((0, n + 1))
     return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), r, r.copy(), r.copy(),
-                       r.copy(), np.zeros((0, 0)), np.zeros((0, 5)), e.copy(), z.copy(),
-                       np.zeros((0, 2, 1)), np.zeros((0, 2)), z.copy())
+                       r.copy(), np.zeros((0, 0)), np.zeros((0, 5)),
+                       np.zeros((0, 1), dtype=np.int64), z.copy(), e.copy(), z.copy(),
+                       np.zeros((0, 2, 1)), np.zeros((0, 2)), z.copy(),
+                       np.zeros((0, CC_IX + 1), dtype=np.int64), np.zeros((0, CV_G + 3 * (n + 1))))
 
 
 @njit(cache=True, inline="always")
 def device_command(ctl: ControlData, a: int, fd: float, vr: float) -> float:
     """The command of actuator ``a``'s device for the desired force ``fd`` at relative
     velocity ``vr``."""
-    dev = ctl.dev[a]
-    mode = ctl.mode[a]
-    lo = ctl.lo[a]
-    hi = ctl.hi[a]
+    return _command(ctl.dev[a], ctl.mode[a], ctl.lo[a], ctl.hi[a], ctl.mp[a, 0], ctl.mp[a, 1],
+                    ctl.mp[a, 2], ctl.mp[a, 3], ctl.mp[a, 4], fd, vr)
+
+
+@njit(cache=True, inline="always")
+def _command(dev: int, mode: int, lo: float, hi: float, c0: float, c0i: float, fy: float,
+             fyi: float, iv0: float, fd: float, vr: float) -> float:
     if dev == 3:  # switched (a modified Bouc-Wen MR damper)
         return hi if fd * vr > 0.0 else lo
     if dev == 2:
         if fd * vr > 0.0:
             if mode == 1:
                 return hi
-            sv = np.tanh(vr * ctl.mp[a, 4])
-            den = ctl.mp[a, 1] * vr + ctl.mp[a, 3] * sv
+            sv = np.tanh(vr * iv0)
+            den = c0i * vr + fyi * sv
             if den == 0.0:
                 return lo
-            i = (fd - ctl.mp[a, 0] * vr - ctl.mp[a, 2] * sv) / den
+            i = (fd - c0 * vr - fy * sv) / den
             if i > hi:
                 return hi
             if i < lo:
@@ -113,22 +129,28 @@ def device_command(ctl: ControlData, a: int, fd: float, vr: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray, zr: np.ndarray,
-                        par: np.ndarray) -> None:
-    """Commands of the continuous controllers from one stage's state (written into ``par``)."""
-    n = ctl.gq.shape[1]
-    nc = ctl.gz.shape[1]
-    for a in range(ctl.el.shape[0]):
-        if ctl.every[a] != 0:
+def continuous_commands(cc: np.ndarray, cv: np.ndarray, q: np.ndarray, qd: np.ndarray,
+                        zr: np.ndarray, par: np.ndarray) -> None:
+    """Commands of the continuous controllers from one stage's state (written into ``par``),
+    from the packed rows ``cc``, ``cv`` (see :class:`ControlData`)."""
+    w = cc.shape[1] - CC_IX
+    n1 = q.shape[0]
+    nc = cv.shape[1] - CV_G - 3 * n1
+    ov, orr, oz = CV_G + n1, CV_G + 2 * n1, CV_G + 3 * n1
+    for a in range(cc.shape[0]):
+        if cc[a, 1] != 0:
             continue
         fd = 0.0
         vr = 0.0
-        for j in range(n):
-            fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j]
-            vr += ctl.gr[a, j] * qd[j]
-        for c in range(nc):
-            fd += ctl.gz[a, c] * zr[c]
-        par[ctl.el[a], 0] = device_command(ctl, a, fd, vr)
+        for k in range(w):
+            j = cc[a, CC_IX + k]
+            fd += cv[a, CV_G + j] * q[j] + cv[a, ov + j] * qd[j]
+            vr += cv[a, orr + j] * qd[j]
+        if cc[a, 4] != 0:
+            for c in range(nc):
+                fd += cv[a, oz + c] * zr[c]
+        par[cc[a, 0], 0] = _command(cc[a, 2], cc[a, 3], cv[a, 0], cv[a, 1], cv[a, 2],
+                                    cv[a, 3], cv[a, 4], cv[a, 5], cv[a, 6], fd, vr)
 
 
 @njit(cache=True)
@@ -136,7 +158,7 @@ def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
                      qdd: np.ndarray, zr: np.ndarray, par: np.ndarray) -> None:
     """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold);
     ``zr``: the road under the contacts now (the previous step's end stage)."""
-    n = ctl.gq.shape[1]
+    w = ctl.ix.shape[1]
     nc = ctl.gz.shape[1]
     nl = ctl.buf.shape[2]
     for a in range(ctl.el.shape[0]):
@@ -145,11 +167,13 @@ def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
             continue
         fd = 0.0
         vr = 0.0
-        for j in range(n):
+        for k in range(w):
+            j = ctl.ix[a, k]
             fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j] + ctl.ga[a, j] * qdd[j]
             vr += ctl.gr[a, j] * qd[j]
-        for c in range(nc):
-            fd += ctl.gz[a, c] * zr[c]
+        if ctl.nzr[a] != 0:
+            for c in range(nc):
+                fd += ctl.gz[a, c] * zr[c]
         al = ctl.alpha[a]
         if al < 1.0:
             ctl.fs[a, 0] += al * (fd - ctl.fs[a, 0])

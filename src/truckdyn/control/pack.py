@@ -85,6 +85,16 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
                 raise InputError(f"{where}.delay: {a.delay:g} s is not a whole number of "
                                  f"samples ({t:g} s)")
     nl = int(nd.max()) + 1
+    used = [np.flatnonzero(rows["gq"][j] != 0.0) for j in range(na)]
+    used = [np.union1d(u, np.flatnonzero((rows["gv"][j] != 0.0) | (rows["ga"][j] != 0.0)
+                                         | (rows["gr"][j] != 0.0))) for j, u in enumerate(used)]
+    ix = np.full((na, max(max(u.size for u in used), 1)), n_tot, dtype=np.int64)
+    for j, u in enumerate(used):
+        ix[j, :u.size] = u
+    nzr = np.array([1 if np.any(gz[j]) else 0 for j in range(na)], dtype=np.int64)
+    cc = np.column_stack([el, every, dev, mode, nzr, ix]).astype(np.int64)
+    cv = np.column_stack([lo, hi, mp, rows["gq"], rows["gv"], rows["gr"], gz])
     return ControlData(el, every, mode, dev, lo, hi, rows["gq"], rows["gv"], rows["ga"],
-                       rows["gr"], gz, mp, alpha, nd, np.zeros((na, 2, nl)), np.zeros((na, 2)),
-                       np.zeros(na, dtype=np.int64))
+                       rows["gr"], gz, mp, ix, nzr, alpha, nd, np.zeros((na, 2, nl)),
+                       np.zeros((na, 2)), np.zeros(na, dtype=np.int64),
+                       np.ascontiguousarray(cc), np.ascontiguousarray(cv))

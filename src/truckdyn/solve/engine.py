@@ -154,7 +154,8 @@ def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
-         hk: int, vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
+         hk: int, vm: EngineModel, cc: np.ndarray, cv: np.ndarray, rd: RoadData,
+         sd: StructureData,
          zr: np.ndarray, zrd: np.ndarray, phi: np.ndarray, dphi: np.ndarray, on: np.ndarray,
          gen: np.ndarray, qdd: np.ndarray, dst: np.ndarray, etadd: np.ndarray, xe: np.ndarray,
          fe: np.ndarray, ve: np.ndarray) -> None:
@@ -185,8 +186,8 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         qdd[i] = vm.a0[i]
     for m in range(nm):
         gen[m] = 0.0
-    if ctl.el.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
-        continuous_commands(ctl, q, qd, zr, vm.par)
+    if cc.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
+        continuous_commands(cc, cv, q, qd, zr, vm.par)
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
@@ -290,6 +291,8 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     fe = np.empty(ne)
     ve = np.empty(ne)
     na = ctl.el.shape[0]
+    cc = ctl.cc
+    cv = ctl.cv
     h = dt
     rec = 0
     status = out.status
@@ -300,7 +303,7 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
         hk = 2 * step
         if na > 0:
             sampled_commands(ctl, step, q, qd, a4, zr, vm.par)
-        _rhs(q, qd, st, eta, etad, hk, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1,
+        _rhs(q, qd, st, eta, etad, hk, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1,
              ea1, xe, fe, ve)
         if step % rec_every == 0:
             bad = -1
@@ -360,7 +363,7 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
                 ev2[m] = etad[m] + 0.5 * h * ea1[m]
             eta_a[m] = et[m]
             etad_a[m] = ev2[m]
-        _rhs(qt, v2, stt, et, ev2, hk + 1, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a2,
+        _rhs(qt, v2, stt, et, ev2, hk + 1, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a2,
              d2, ea2, xe, fe, ve)
         # stage 3: y + h/2 k2
         for j in range(n):
@@ -375,7 +378,7 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
             else:
                 et[m] = eta[m] + 0.5 * h * ev2[m]
                 ev3[m] = etad[m] + 0.5 * h * ea2[m]
-        _rhs(qt, v3, stt, et, ev3, hk + 1, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a3,
+        _rhs(qt, v3, stt, et, ev3, hk + 1, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a3,
              d3, ea3, xe, fe, ve)
         # stage 4: y + h k3
         for j in range(n):
@@ -391,7 +394,7 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
             else:
                 et[m] = eta[m] + h * ev3[m]
                 ev4[m] = etad[m] + h * ea3[m]
-        _rhs(qt, v4, stt, et, ev4, hk + 2, vm, ctl, rd, sd, zr, zrd, phi, dphi, on, gen, a4,
+        _rhs(qt, v4, stt, et, ev4, hk + 2, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a4,
              d4, ea4, xe, fe, ve)
         for j in range(n):
             q[j] += h / 6.0 * (qd[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])
