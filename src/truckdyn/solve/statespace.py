@@ -68,15 +68,22 @@ def _describe(e: ModelElement) -> str:
 
 
 def nonlinear_elements(model: VehicleModel) -> list[str]:
-    """One line per element that is not linear (empty for a linear vehicle)."""
-    return [_describe(e) for e in model.elements if element_kc(e) is None]
+    """One line per element (or controller, :mod:`truckdyn.control`) that is not linear
+    (empty for a linear vehicle)."""
+    from truckdyn.control.build import nonlinear_controls
+
+    return ([_describe(e) for e in model.elements if element_kc(e) is None]
+            + nonlinear_controls(model))
 
 
 def require_linear(model: VehicleModel) -> None:
     """Raise :class:`InputError` naming the first nonlinear element of ``model``."""
     bad = nonlinear_elements(model)
     if bad:
-        others = [e.name for e in model.elements if element_kc(e) is None][1:]
+        from truckdyn.control.build import nonlinear_controls
+
+        others = ([e.name for e in model.elements if element_kc(e) is None]
+                  + [ln.split(" is ")[0] for ln in nonlinear_controls(model)])[1:]
         more = f" (also {', '.join(others)})" if others else ""
         raise InputError(f"vehicle '{model.name}': {bad[0]}{more}; the frequency domain needs a "
                          "linear vehicle: use its -linear variant or linearise it (--linear, or "
@@ -135,7 +142,10 @@ class LinearSystem:
     ``M``, ``K``, ``C``: (n, n); ``Kr``, ``Cr``: (n, n_contacts); ``G``: element rows
     (n_elements, n); ``k``, ``c``: element stiffness and damping; ``contact``: the contact
     index of each element (-1 if none); ``f_static``: static element forces (N, tension
-    positive).
+    positive); ``Fq``, ``Fv``, ``Fr``: (n_elements, n, n or n_contacts) the linear controllers'
+    feedback, element ``e``'s force gaining ``Fq[e] . q + Fv[e] . q' + Fr[e] . r``
+    (:mod:`truckdyn.control`; ``K`` and ``C`` include ``G^T Fq`` and ``G^T Fv``, no longer
+    symmetric then, and ``K_r`` has ``- G^T Fr``).
     """
 
     name: str
@@ -157,6 +167,9 @@ class LinearSystem:
     axles: list[str]
     static_loads: dict[str, float]
     track_width: float | None
+    Fq: np.ndarray | None = None
+    Fv: np.ndarray | None = None
+    Fr: np.ndarray | None = None
 
     @property
     def n_dof(self) -> int:
@@ -179,6 +192,12 @@ def linear_system(model: VehicleModel) -> LinearSystem:
     c = np.array([v[1] for v in kc])  # type: ignore[index]
     cont = np.array([e.contact for e in model.elements], dtype=np.int64)
     kmat, cmat, kr, cr = _assemble(gm, k, c, cont, nc)
+    fq = fv = fr = None
+    if model.controls:
+        from truckdyn.control.build import control_force_rows
+
+        fq, fv, fr = control_force_rows(model)
+        kmat, cmat, kr = _with_control(gm, kmat, cmat, kr, fq, fv, fr)
     tw = model.meta.get("track_width")
     assert model.x_static is not None
     fs = np.array([model.static_force(e, float(x)) for e, x in zip(model.elements,
@@ -188,7 +207,8 @@ def linear_system(model: VehicleModel) -> LinearSystem:
                         k=k, c=c, contact=cont, f_static=fs, elements=list(model.elements),
                         contacts=list(model.contacts), points=dict(model.points),
                         axles=list(model.axles), static_loads=dict(model.static_loads),
-                        track_width=None if tw is None else float(tw))
+                        track_width=None if tw is None else float(tw), Fq=fq, Fv=fv,
+                        Fr=fr)
 
 
 def _assemble(gm: np.ndarray, k: np.ndarray, c: np.ndarray, cont: np.ndarray, nc: int
@@ -206,6 +226,14 @@ def _assemble(gm: np.ndarray, k: np.ndarray, c: np.ndarray, cont: np.ndarray, nc
     return kmat, cmat, kr, cr
 
 
+def _with_control(gm: np.ndarray, kmat: np.ndarray, cmat: np.ndarray, kr: np.ndarray,
+                  fq: np.ndarray, fv: np.ndarray, fr: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A linear controller's force rows added: ``K += G^T F_q``, ``C += G^T F_v`` and its road
+    feedback ``K_r -= G^T F_r`` (``M q'' = ... - g_e F_r r``)."""
+    return kmat + gm.T @ fq, cmat + gm.T @ fv, kr - gm.T @ fr
+
+
 def with_element_kc(s: LinearSystem, k: np.ndarray, c: np.ndarray) -> LinearSystem:
     """``s`` with other element stiffnesses ``k`` (N/m) and dampings ``c`` (N s/m), same
     geometry and masses (static forces kept: for the dynamics about the static state)."""
@@ -214,6 +242,8 @@ def with_element_kc(s: LinearSystem, k: np.ndarray, c: np.ndarray) -> LinearSyst
     if k.shape != s.k.shape or c.shape != s.c.shape:
         raise ValueError("with_element_kc: one stiffness and one damping per element")
     kmat, cmat, kr, cr = _assemble(s.G, k, c, s.contact, s.n_contacts)
+    if s.Fq is not None:  # the controllers' rows stay
+        kmat, cmat, kr = _with_control(s.G, kmat, cmat, kr, s.Fq, s.Fv, s.Fr)
     return replace(s, K=kmat, C=cmat, Kr=kr, Cr=cr, k=k, c=c)
 
 
@@ -276,6 +306,10 @@ def output_matrices(model: VehicleModel | LinearSystem,
                 sign = -1.0 if kind == "tire_force" else 1.0
                 yq[r] = sign * s.k[i] * s.G[i]
                 yv[r] = sign * s.c[i] * s.G[i]
+                if s.Fq is not None and s.Fv is not None and s.Fr is not None:
+                    yq[r] += sign * s.Fq[i]
+                    yv[r] += sign * s.Fv[i]
+                    yr[r] += sign * s.Fr[i]
                 if ci >= 0:
                     yr[r, ci] = -sign * s.k[i]
                     yrd[r, ci] = -sign * s.c[i]
