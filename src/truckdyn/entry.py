@@ -59,6 +59,12 @@ def main(argv: list[str] | None = None) -> None:
         cli_main(argv)
     except KeyboardInterrupt:
         _interrupted()
+    finally:
+        # the command is over (its outputs written, its status set): a Ctrl-C now would land
+        # in the interpreter's shutdown, where Python restores the default handler and the
+        # process would end by the signal (status -2) instead of the command's own status
+        with contextlib.suppress(ValueError):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 if __name__ == "__main__":
