@@ -324,3 +324,14 @@ def test_cli_compare_two_traffic_files(tmp_path: Path) -> None:
     assert out["ratio_b_over_a"]["esal"] == pytest.approx(2.0, rel=0.01)
     assert out["b"]["rut_depth_mm"][-1] > out["a"]["rut_depth_mm"][-1]
     assert (tmp_path / "cmp.html").read_text().count("<tr>") == 3
+
+
+def test_a_folder_that_is_not_a_wear_store_is_refused(tmp_path: Path) -> None:
+    from truckdyn.wear.store import WearStore
+
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(InputError, match=r"not a wear store \(no wear\.json\)"):
+        WearStore(tmp_path).manifest()
+    (tmp_path / "wear.json").write_text('{"format": "truckdyn-study-store", "version": 1}')
+    with pytest.raises(InputError, match=r"wear\.json is not a truckdyn wear store"):
+        WearStore(tmp_path).manifest()

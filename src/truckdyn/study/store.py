@@ -81,26 +81,35 @@ class Store:
         self.problems: list[str] = []
 
     # ------------------------------------------------------------------ manifest
+    #: the manifest's file name, format tag and version, and the kind named in messages
+    #: (a subclass for another kind of store sets its own)
+    manifest_name = MANIFEST
+    format_name = FORMAT_NAME
+    format_version = FORMAT_VERSION
+    kind = "study"
+
     def manifest(self) -> dict[str, Any] | None:
-        """The store's ``study.json``, or None for a new (absent or empty) directory."""
+        """The store's manifest (``study.json``), or None for a new (absent or empty)
+        directory."""
         if not self.root.exists():
             return None
         if not self.root.is_dir():
             raise InputError(f"--store {self.root}: not a directory")
-        m = self.root / MANIFEST
+        name = self.manifest_name
+        m = self.root / name
         if not m.exists():
             content = [p.name for p in self.root.iterdir() if p.name != LOCK]
             if content:
-                raise InputError(f"--store {self.root}: not a study store (no {MANIFEST}) and "
-                                 f"not empty; give a new or empty directory")
+                raise InputError(f"--store {self.root}: not a {self.kind} store (no {name}) "
+                                 f"and not empty; give a new or empty directory")
             return None
         try:
             data = json.loads(m.read_text())
         except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"--store {self.root}: cannot read {MANIFEST} ({exc})") from None
-        if data.get("format") != FORMAT_NAME:
-            raise InputError(f"--store {self.root}: {MANIFEST} is not a truckdyn study store")
-        if int(data.get("version", 0)) > FORMAT_VERSION:
+            raise InputError(f"--store {self.root}: cannot read {name} ({exc})") from None
+        if data.get("format") != self.format_name:
+            raise InputError(f"--store {self.root}: {name} is not a truckdyn {self.kind} store")
+        if int(data.get("version", 0)) > self.format_version:
             raise InputError(f"--store {self.root}: made by a newer truckdyn (store version "
                              f"{data.get('version')})")
         return data

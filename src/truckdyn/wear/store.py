@@ -39,32 +39,15 @@ class WearStore(Store):
     """A road-life store (see the module docstring); reuses the study store's Parquet parts,
     atomic writes and lock."""
 
+    manifest_name = MANIFEST
+    format_name = FORMAT_NAME
+    format_version = FORMAT_VERSION
+    kind = "wear"
+
     def __init__(self, root: str | Path) -> None:
         super().__init__(root)
         self.chunks = self.root / "chunks"
         self.epochs = self.root / "epochs"
-
-    def manifest(self) -> dict[str, Any] | None:
-        if not self.root.exists():
-            return None
-        if not self.root.is_dir():
-            raise InputError(f"--store {self.root}: not a directory")
-        m = self.root / MANIFEST
-        if not m.exists():
-            content = [p.name for p in self.root.iterdir() if p.name != ".lock"]
-            if content:
-                raise InputError(f"--store {self.root}: not a wear store (no {MANIFEST}) and "
-                                 "not empty; give a new or empty directory")
-            return None
-        try:
-            data = json.loads(m.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"--store {self.root}: cannot read {MANIFEST} ({exc})") from None
-        if data.get("format") != FORMAT_NAME:
-            raise InputError(f"--store {self.root}: {MANIFEST} is not a truckdyn wear store")
-        if int(data.get("version", 0)) > FORMAT_VERSION:
-            raise InputError(f"--store {self.root}: made by a newer truckdyn")
-        return data
 
     def check_or_create(self, fingerprint: str, info: dict[str, Any]) -> None:
         m = self.manifest()
