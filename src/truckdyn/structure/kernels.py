@@ -60,23 +60,6 @@ def _beam_xi(sd, s: int, x: float) -> tuple[int, float, float]:
 
 
 @njit(cache=True, inline="always")
-def _beam_shape(sd, e: int, j: int, xi: float, h: float) -> tuple[float, float]:
-    """Mode ``j``'s cubic on element ``e`` at ``xi`` (0..1): ``(phi, d phi / dx)``."""
-    c0 = sd.coef[e, j, 0]
-    c1 = sd.coef[e, j, 1]
-    c2 = sd.coef[e, j, 2]
-    c3 = sd.coef[e, j, 3]
-    return c0 + xi * (c1 + xi * (c2 + xi * c3)), (c1 + xi * (2.0 * c2 + 3.0 * xi * c3)) / h
-
-
-@njit(cache=True, inline="always")
-def _plate_shape(sd, i: int, xl: float, yl: float) -> tuple[float, float]:
-    """Plate mode ``i`` at local ``(xl, yl)``: ``(phi, d phi / dx)``."""
-    sy = math.sin(sd.ky[i] * yl) * sd.amp[i]
-    return math.sin(sd.kx[i] * xl) * sy, sd.kx[i] * math.cos(sd.kx[i] * xl) * sy
-
-
-@njit(cache=True, inline="always")
 def shapes_at(sd, x: float, y: float, phi: np.ndarray, dphi: np.ndarray) -> int:
     """Write ``phi_i(x, y)`` (kg^-1/2) and ``d phi_i / dx`` (kg^-1/2 / m) of all modes.
 
@@ -93,12 +76,19 @@ def shapes_at(sd, x: float, y: float, phi: np.ndarray, dphi: np.ndarray) -> int:
     if sd.kind[s] == BEAM:
         e, xi, h = _beam_xi(sd, s, x)
         for j in range(sd.m1[s] - m0):
-            phi[m0 + j], dphi[m0 + j] = _beam_shape(sd, e, j, xi, h)
+            c0 = sd.coef[e, j, 0]
+            c1 = sd.coef[e, j, 1]
+            c2 = sd.coef[e, j, 2]
+            c3 = sd.coef[e, j, 3]
+            phi[m0 + j] = c0 + xi * (c1 + xi * (c2 + xi * c3))
+            dphi[m0 + j] = (c1 + xi * (2.0 * c2 + 3.0 * xi * c3)) / h
     else:
         xl = x - sd.x0[s]
         yl = y - sd.y0[s]
         for i in range(m0, sd.m1[s]):
-            phi[i], dphi[i] = _plate_shape(sd, i, xl, yl)
+            sy = math.sin(sd.ky[i] * yl) * sd.amp[i]
+            phi[i] = math.sin(sd.kx[i] * xl) * sy
+            dphi[i] = sd.kx[i] * math.cos(sd.kx[i] * xl) * sy
     return s
 
 
@@ -117,15 +107,28 @@ def deflection_at(sd, x: float, y: float, vx: float, eta: np.ndarray,
     w = 0.0
     wt = 0.0
     wx = 0.0
-    beam = sd.kind[s] == BEAM
-    e, xi, h = _beam_xi(sd, s, x) if beam else (0, 0.0, 1.0)
-    xl = x - sd.x0[s]
-    yl = y - sd.y0[s]
-    for i in range(m0, sd.m1[s]):
-        p, dp = _beam_shape(sd, e, i - m0, xi, h) if beam else _plate_shape(sd, i, xl, yl)
-        w += p * eta[i]
-        wt += p * etad[i]
-        wx += dp * eta[i]
+    if sd.kind[s] == BEAM:
+        e, xi, h = _beam_xi(sd, s, x)
+        for j in range(sd.m1[s] - m0):
+            c0 = sd.coef[e, j, 0]
+            c1 = sd.coef[e, j, 1]
+            c2 = sd.coef[e, j, 2]
+            c3 = sd.coef[e, j, 3]
+            p = c0 + xi * (c1 + xi * (c2 + xi * c3))
+            dp = (c1 + xi * (2.0 * c2 + 3.0 * xi * c3)) / h
+            w += p * eta[m0 + j]
+            wt += p * etad[m0 + j]
+            wx += dp * eta[m0 + j]
+    else:
+        xl = x - sd.x0[s]
+        yl = y - sd.y0[s]
+        for i in range(m0, sd.m1[s]):
+            sy = math.sin(sd.ky[i] * yl) * sd.amp[i]
+            p = math.sin(sd.kx[i] * xl) * sy
+            dp = sd.kx[i] * math.cos(sd.kx[i] * xl) * sy
+            w += p * eta[i]
+            wt += p * etad[i]
+            wx += dp * eta[i]
     return w, wt + vx * wx
 
 
@@ -138,14 +141,20 @@ def add_point_force(sd, x: float, y: float, f: float, gen: np.ndarray) -> int:
     s = structure_at(sd, x, y)
     if s < 0:
         return s
-    beam = sd.kind[s] == BEAM
-    e, xi, h = _beam_xi(sd, s, x) if beam else (0, 0.0, 1.0)
-    xl = x - sd.x0[s]
-    yl = y - sd.y0[s]
-    for i in range(sd.m0[s], sd.m1[s]):
-        p, _dp = _beam_shape(sd, e, i - sd.m0[s], xi, h) if beam else \
-            _plate_shape(sd, i, xl, yl)
-        gen[i] += p * f
+    m0 = sd.m0[s]
+    if sd.kind[s] == BEAM:
+        e, xi, _ = _beam_xi(sd, s, x)
+        for j in range(sd.m1[s] - m0):
+            c0 = sd.coef[e, j, 0]
+            c1 = sd.coef[e, j, 1]
+            c2 = sd.coef[e, j, 2]
+            c3 = sd.coef[e, j, 3]
+            gen[m0 + j] += (c0 + xi * (c1 + xi * (c2 + xi * c3))) * f
+    else:
+        xl = x - sd.x0[s]
+        yl = y - sd.y0[s]
+        for i in range(m0, sd.m1[s]):
+            gen[i] += math.sin(sd.kx[i] * xl) * math.sin(sd.ky[i] * yl) * sd.amp[i] * f
     return s
 
 
