@@ -52,14 +52,42 @@ def ureg() -> pint.UnitRegistry:
     so that commands and scripts that convert no quantity do not pay its import)."""
     global _UREG
     if _UREG is None:
-        import pint
+        pint = _import_pint()
+        try:  # pint's parsed definitions kept in truckdyn's cache folder: 5x faster to build
+            from truckdyn._jitcache import cache_dir
 
-        _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
-                                  on_redefinition="ignore")
+            _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
+                                      on_redefinition="ignore",
+                                      cache_folder=cache_dir() / "pint")
+        except Exception:  # no writable folder, or a cache file another process is writing
+            _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
+                                      on_redefinition="ignore")
         # spatial and temporal frequencies count cycles: 1 cycle/m is 1 1/m here (pint's own
         # cycle is 2 pi radian, which would turn cycles/m into rad/m)
         _UREG.define("cycle = 1 = cyc")
     return _UREG
+
+
+def _import_pint() -> Any:
+    """Import pint without its optional dask support when dask is not loaded yet.
+
+    pint imports ``dask.base`` at its own import when dask is installed (half a second of the
+    start of every command that reads a quantity); truckdyn converts plain floats only, never
+    dask arrays, so pint is shown no dask then (it is importable as usual afterwards).
+    """
+    import sys
+
+    if "pint" in sys.modules or "dask" in sys.modules:
+        import pint
+
+        return pint
+    sys.modules["dask"] = None  # type: ignore[assignment]  # pint then finds no dask
+    try:
+        import pint
+    finally:
+        if sys.modules.get("dask", 0) is None:
+            del sys.modules["dask"]
+    return pint
 
 
 def _scan_unit(text: str, i: int, what: str) -> tuple[list[tuple[str, float]], int]:
@@ -175,7 +203,7 @@ def parse_unit(text: str, what: str = "unit") -> list[tuple[str, float]]:
 @lru_cache(maxsize=256)
 def _unit_of(factors: tuple[tuple[str, float], ...], what: str) -> Any:
     """The pint unit of checked factors, each name looked up in the registry by itself."""
-    import pint
+    pint = _import_pint()
 
     reg = ureg()
     unit = reg.dimensionless
@@ -198,7 +226,7 @@ def _si(si_unit: str) -> Any:
 
 def _convert(value: float, factors: list[tuple[str, float]], si_unit: str, what: str,
              text: str) -> float:
-    import pint
+    pint = _import_pint()
 
     unit = _unit_of(tuple(factors), what)
     target = _si(si_unit)

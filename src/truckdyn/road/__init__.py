@@ -13,47 +13,87 @@
   (ASTM E1926), :func:`analyze_profile`.
 
 See docs/theory/roads.md for the equations and sources.
+
+The names are imported from their modules on first use (:pep:`562`), so that a command that only
+generates a road does not import the analysis, the file readers or the event shapes.
 """
 
-from truckdyn.road.analysis import (
-    analyze_profile,
-    band_average,
-    fit_gd,
-    fractional_octave_bands,
-    rms,
-    road_psd,
-)
-from truckdyn.road.coherence import isotropic_coherency, parametric_coherence
-from truckdyn.road.events import (
-    Event,
-    cosine_bump,
-    flat_profile,
-    half_sine_bump,
-    pothole,
-    ramp,
-    speed_hump,
-    step,
-)
-from truckdyn.road.generate import (
-    filtered_noise_psd,
-    filtered_noise_variance,
-    generate_profile,
-)
-from truckdyn.road.io import read_profile, read_profile_csv, write_profile_csv
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# imported at once: the function ``iri`` has the name of its module, which the import system
+# would otherwise bind on this package (as the module) when any code imports truckdyn.road.iri
 from truckdyn.road.iri import IRIResult, expected_iri, golden_car_gain, iri
-from truckdyn.road.iso8608 import (
-    CLASS_GD,
-    CLASSES,
-    DEFAULT_BAND,
-    ISO_BAND,
-    N0,
-    band_variance,
-    class_bounds,
-    class_gd,
-    iso_class,
-    iso_psd,
-)
-from truckdyn.road.profile import RoadProfile
+
+_MODULES: dict[str, tuple[str, ...]] = {
+    "analysis": ("analyze_profile", "band_average", "fit_gd", "fractional_octave_bands", "rms",
+                 "road_psd"),
+    "coherence": ("isotropic_coherency", "parametric_coherence"),
+    "events": ("Event", "cosine_bump", "flat_profile", "half_sine_bump", "pothole", "ramp",
+               "speed_hump", "step"),
+    "generate": ("filtered_noise_psd", "filtered_noise_variance", "generate_profile"),
+    "io": ("read_profile", "read_profile_csv", "write_profile_csv"),
+    "iso8608": ("CLASSES", "CLASS_GD", "DEFAULT_BAND", "ISO_BAND", "N0", "band_variance",
+                "class_bounds", "class_gd", "iso_class", "iso_psd"),
+    "profile": ("RoadProfile",),
+}
+_WHERE = {name: mod for mod, names in _MODULES.items() for name in names}
+
+if TYPE_CHECKING:
+    from truckdyn.road.analysis import (
+        analyze_profile,
+        band_average,
+        fit_gd,
+        fractional_octave_bands,
+        rms,
+        road_psd,
+    )
+    from truckdyn.road.coherence import isotropic_coherency, parametric_coherence
+    from truckdyn.road.events import (
+        Event,
+        cosine_bump,
+        flat_profile,
+        half_sine_bump,
+        pothole,
+        ramp,
+        speed_hump,
+        step,
+    )
+    from truckdyn.road.generate import (
+        filtered_noise_psd,
+        filtered_noise_variance,
+        generate_profile,
+    )
+    from truckdyn.road.io import read_profile, read_profile_csv, write_profile_csv
+    from truckdyn.road.iso8608 import (
+        CLASS_GD,
+        CLASSES,
+        DEFAULT_BAND,
+        ISO_BAND,
+        N0,
+        band_variance,
+        class_bounds,
+        class_gd,
+        iso_class,
+        iso_psd,
+    )
+    from truckdyn.road.profile import RoadProfile
+
+
+def __getattr__(name: str) -> Any:
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'truckdyn.road' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"truckdyn.road.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "CLASSES",

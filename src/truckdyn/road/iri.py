@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm
 
 from truckdyn.errors import InputError
 from truckdyn.road.profile import RoadProfile
@@ -75,6 +74,8 @@ def transition_matrices(dx: float) -> tuple[np.ndarray, np.ndarray]:
     m = np.zeros((5, 5))
     m[:4, :4] = a
     m[:4, 4] = b
+    from scipy.linalg import expm  # here: an import of the road package needs no scipy.linalg
+
     e = expm(m * dt)
     return np.ascontiguousarray(e[:4, :4]), np.ascontiguousarray(e[:4, 4])
 

@@ -9,31 +9,66 @@ recovery matrices and, through ``kernel_data()``, the plain arrays of
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from truckdyn.structure.beam import BeamModel, build_beam
-from truckdyn.structure.checks import check_modes_for_step, max_stable_step
-from truckdyn.structure.data import StructureData, empty_structure_data, pack_parts
-from truckdyn.structure.model import Recovery, StructureModel
-from truckdyn.structure.plate import PlateModel, build_plate
-from truckdyn.structure.schema import StructureDescription, check_overlaps, load_description
+_MODULES: dict[str, tuple[str, ...]] = {
+    "beam": ("BeamModel", "build_beam"),
+    "checks": ("check_modes_for_step", "max_stable_step"),
+    "data": ("StructureData", "empty_structure_data", "pack_parts"),
+    "model": ("Recovery", "StructureModel"),
+    "plate": ("PlateModel", "build_plate"),
+    "schema": ("StructureDescription", "check_overlaps", "load_description"),
+}
+_WHERE = {name: mod for mod, names in _MODULES.items() for name in names}
+
+if TYPE_CHECKING:
+    from truckdyn.structure.beam import BeamModel
+    from truckdyn.structure.checks import check_modes_for_step, max_stable_step
+    from truckdyn.structure.data import StructureData, empty_structure_data
+    from truckdyn.structure.model import Recovery, StructureModel
+    from truckdyn.structure.plate import PlateModel
+    from truckdyn.structure.schema import StructureDescription, check_overlaps, load_description
+
+
+def __getattr__(name: str) -> Any:
+    """The names of the submodules, imported on first use (:pep:`562`): the engine needs only
+    :mod:`.data` and :mod:`.kernels`, not the beam and plate builders (scipy) or the schema."""
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'truckdyn.structure' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"truckdyn.structure.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
 
 
 def build_structure(desc: StructureDescription) -> StructureModel:
     """The reduced model of a validated description."""
+    from truckdyn.structure.beam import build_beam
+    from truckdyn.structure.plate import build_plate
+
     return build_beam(desc) if desc.type == "beam" else build_plate(desc)
 
 
 def load_structure(source: str | Path | Mapping[str, Any] | StructureDescription
                    ) -> StructureModel:
     """Read (a TOML path, a dict with or without the ``structure`` key), validate and reduce."""
+    from truckdyn.structure.schema import load_description
+
     return build_structure(load_description(source))
 
 
 def pack_structures(models: Sequence[StructureModel]) -> StructureData:
     """Every structure of a run as one :class:`StructureData` (raises when they overlap)."""
+    from truckdyn.structure.data import pack_parts
+    from truckdyn.structure.schema import check_overlaps
+
     check_overlaps(models)
     return pack_parts([m.cached_kernel_parts() for m in models])
 

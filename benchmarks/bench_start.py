@@ -1,0 +1,80 @@
+"""Start-up benchmark: fresh ``truckdyn`` processes with a warm numba cache (issue 16).
+
+Run: ``python benchmarks/bench_start.py [--repeat 7] [--python OTHER_PYTHON]``. Each command runs
+once to warm the caches (numba's compiled kernels, the generated element dispatch, pint's parsed
+definitions), then ``--repeat`` times in fresh processes; printed are the median and best wall
+time and the median CPU time (user + system of the child, ``resource.getrusage``) beside the
+targets:
+
+* ``truckdyn --help``: under 0.3 s;
+* ``truckdyn simulate three-axle-balanced-spatial --duration 60s --json``: under 1.0 s.
+
+``--python`` runs the same commands with another interpreter too (for instance a checkout of
+``main`` in its own virtual environment: ``--python /path/to/main/.venv/bin/python``) and prints
+its figures in a second column, measured in the same run, so that the comparison sees the same
+machine load. The load average (``os.getloadavg``) is printed before and after: on a shared
+machine the figures scatter with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+COMMANDS = {
+    "--help": (["--help"], 0.3),
+    "simulate --json": (["simulate", "three-axle-balanced-spatial", "--duration", "60s",
+                         "--json"], 1.0),
+}
+
+
+def run_once(python: str, args: list[str]) -> tuple[float, float]:
+    """Wall and CPU time (s) of one fresh ``python -m truckdyn args`` process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run([python, "-m", "truckdyn", *args], check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def measure(python: str, args: list[str], repeat: int) -> tuple[float, float, float]:
+    """(median wall, best wall, median CPU) over ``repeat`` runs after one warm-up run."""
+    run_once(python, args)
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w, c = run_once(python, args)
+        walls.append(w)
+        cpus.append(c)
+    return statistics.median(walls), min(walls), statistics.median(cpus)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--python", default=None,
+                    help="another interpreter to measure beside this one (e.g. main's venv)")
+    a = ap.parse_args()
+    pythons = [("this", sys.executable)] + ([("other", a.python)] if a.python else [])
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    head = f"{'command':18s} {'target':>7s}"
+    for label, _ in pythons:
+        head += f" | {label + ' median':>12s} {'best':>6s} {'CPU':>6s}"
+    print(head)
+    for name, (args, target) in COMMANDS.items():
+        row = f"{name:18s} {target:6.2f}s"
+        for _, py in pythons:
+            med, best, cpu = measure(py, args, a.repeat)
+            row += f" | {med:11.3f}s {best:5.3f}s {cpu:5.3f}s"
+        print(row, flush=True)
+    print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
