@@ -244,3 +244,55 @@ def test_design_is_stable_at_any_rate_it_accepts() -> None:
             assert np.all(np.isfinite(sos))
             for row in sos:
                 assert np.all(np.abs(np.roots(row[3:])) < 1.0), (name, fs)
+
+
+# --- the compiled filter and the cached design (quick start: no scipy.signal import) -----------
+
+
+@pytest.mark.parametrize("name,fs", [("Wk", 250.0), ("Wd", 1000.0), ("Wf", 8.0), ("Wj", 400.0)])
+def test_compiled_filter_is_scipys_sosfilt_to_the_last_bit(name: str, fs: float) -> None:
+    from truckdyn.metrics.weightings import sosfilt
+
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(2, 3, 4001)) * 3.0
+    sos = weighting_sos(name, fs, check_band=False)
+    ours = sosfilt(sos, x)
+    theirs = signal.sosfilt(sos, x, axis=-1)
+    assert ours.shape == x.shape
+    assert np.array_equal(ours, theirs)
+    one = sosfilt(sos, x[0, 0])  # 1-D signals too
+    assert np.array_equal(one, signal.sosfilt(sos, x[0, 0]))
+
+
+def test_compiled_filter_refuses_sections_without_unit_a0() -> None:
+    from truckdyn.metrics.weightings import sosfilt
+
+    with pytest.raises(InputError, match="sos"):
+        sosfilt(np.array([[1.0, 0.0, 0.0, 2.0, 0.0, 0.0]]), np.ones(4))
+
+
+def test_stored_design_is_the_design_bit_for_bit(tmp_path, monkeypatch) -> None:
+    from truckdyn import _jitcache
+    from truckdyn.metrics import weightings as w
+
+    monkeypatch.setenv("TRUCKDYN_CACHE_DIR", str(tmp_path))
+    _jitcache.cache_dir.cache_clear()
+    w._sos_cached.cache_clear()
+    try:
+        fresh = w.weighting_sos("Wk", 312.5)  # designed, then stored
+        stored = list((tmp_path / "weightings").glob("Wk-312.5-*.json"))
+        assert len(stored) == 1
+        w._sos_cached.cache_clear()
+        again = w.weighting_sos("Wk", 312.5)  # read back from the file
+        assert again.tobytes() == fresh.tobytes()
+        assert again.tobytes() == w._design_sos("Wk", 312.5).tobytes()
+        # a damaged file is designed anew (and rewritten), never trusted
+        stored[0].write_text("[[1, 2]", encoding="utf-8")
+        w._sos_cached.cache_clear()
+        assert w.weighting_sos("Wk", 312.5).tobytes() == fresh.tobytes()
+        stored[0].write_text("[[1.0, 2.0, 3.0]]", encoding="utf-8")
+        w._sos_cached.cache_clear()
+        assert w.weighting_sos("Wk", 312.5).tobytes() == fresh.tobytes()
+    finally:
+        w._sos_cached.cache_clear()
+        _jitcache.cache_dir.cache_clear()

@@ -42,11 +42,9 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import xarray as xr
 
 from truckdyn.errors import InputError
 from truckdyn.files import check_output_dir, write_text
@@ -62,7 +60,12 @@ from truckdyn.metrics import (
     road_friendliness,
     workspace,
 )
+from truckdyn.solve.record import is_run_data
 from truckdyn.solve.stability import stable_step
+
+if TYPE_CHECKING:  # imported where used: a run's metrics need neither (truckdyn simulate --json)
+    import pandas as pd
+    import xarray as xr
 
 #: the vehicles of the chapter: a two-axle truck (with a driver seat) and a three-axle truck
 #: with a balanced (walking-beam) rear tandem
@@ -115,7 +118,7 @@ def column_unit(name: str) -> str | None:
 # ------------------------------------------------------------------ describing a run
 def check_run(ds: Any, where: str = "run") -> xr.Dataset:
     """``ds`` if it is a truckdyn run dataset, else :class:`InputError` naming ``where``."""
-    if not isinstance(ds, xr.Dataset) or ds.attrs.get("truckdyn_kind") != "run":
+    if not is_run_data(ds) or ds.attrs.get("truckdyn_kind") != "run":
         raise InputError(f"{where}: not a truckdyn run result (attribute truckdyn_kind != 'run')")
     for v in ("tire_force", "accel_cg", "deflection"):
         if v not in ds:
@@ -524,6 +527,8 @@ def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
     Errors name the file and the column: a missing required column (vehicle, model,
     road_class, speed), an unknown unit, a non-numeric value in a numeric column.
     """
+    import pandas as pd
+
     from truckdyn.tables import parse_header
     from truckdyn.units import unit_factor
 
@@ -628,6 +633,8 @@ def chapter_study(vehicles: Sequence[str] = CHAPTER_VEHICLES,
     from identification, e.g. ``truckdyn demo``'s trucks); a file's results are labelled with
     its stem.
     """
+    import pandas as pd
+
     from truckdyn.road.generate import generate_profile
     from truckdyn.road.iso8608 import CLASS_GD
     from truckdyn.solve.export import save_run

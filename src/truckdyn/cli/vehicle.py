@@ -96,7 +96,6 @@ def simulate_cmd(
     from truckdyn.files import check_output_file
     from truckdyn.road.for_run import read_speed_profile, road_for_model, speed_history_travel
     from truckdyn.solve.auto_step import is_auto, simulate_auto
-    from truckdyn.solve.export import save_run
     from truckdyn.solve.run_args import check_length, check_output_dt, check_step
     from truckdyn.solve.simulate import simulate
     from truckdyn.solve.summary import run_metrics
@@ -156,6 +155,8 @@ def simulate_cmd(
             # the road starts under the rearmost tyre
             offs = [c.offset for c in model.contacts]
             prof = prof.shifted(x_start - (max(offs) - min(offs)))
+    # without --out only the metrics are printed: the run stays a RunRecord (no xarray import)
+    extra["as_record"] = out is None
     if auto:
         ds = simulate_auto(model, prof, speed_arg, output_dt=out_dt, duration=dur,
                            distance=dist, seed=seed, output_dtype=dtype,
@@ -166,6 +167,8 @@ def simulate_cmd(
                       output_dt=out_dt, seed=seed, output_dtype=dtype, **extra)
     metrics = run_metrics(ds)
     if out is not None:
+        from truckdyn.solve.export import save_run
+
         save_run(ds, out)
     mean_speed = speed_arg if not isinstance(speed_arg, tuple) else float(
         np.mean(np.gradient(ds["position"].values, ds["time"].values)))

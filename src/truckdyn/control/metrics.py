@@ -10,10 +10,12 @@ recorded samples times the recording interval.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
+
+if TYPE_CHECKING:  # a run may be a RunRecord: no xarray import for metrics
+    import xarray as xr
 
 #: the metrics of each controlled damper (their names in ``metrics["control"][damper]``)
 CONTROL_METRICS = ("energy_dissipated_J", "energy_supplied_J", "mean_power_W", "command_mean",

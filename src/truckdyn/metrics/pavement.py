@@ -32,7 +32,6 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from truckdyn.errors import InputError
 from truckdyn.metrics._checks import array_nd, finite, positive, signal_1d
@@ -233,6 +232,8 @@ def force_at_road_positions(t: Any, force: Any, speed: Any, x_road: Any, axle_x:
         if np.any(v <= 0.0):
             raise InputError(f"speed: must be positive, got {float(v.min()):g} m/s at index "
                              f"{int(np.argmin(v))}")
+        from scipy.integrate import cumulative_trapezoid
+
         pos = cumulative_trapezoid(v, tt, initial=0.0)
     xa = finite(x0, "x0") + finite(axle_x, "axle_x") + pos
     xr = signal_1d(x_road, "x_road")

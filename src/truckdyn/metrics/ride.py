@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy import signal as _sig
 
 from truckdyn.errors import InputError
 from truckdyn.metrics._checks import nonnegative, positive, signal_1d
@@ -104,6 +103,8 @@ def running_rms(a: Any, fs: float, tau: float = 1.0,
         ms = (c[n:] - c[:-n]) / n
         return np.sqrt(np.maximum(ms, 0.0))
     if method == "exponential":
+        from scipy import signal as _sig
+
         alpha = math.exp(-1.0 / (tau * fs))
         y = _sig.lfilter([1.0 - alpha], [1.0, -alpha], x2)
         return np.sqrt(np.maximum(y, 0.0))

@@ -32,18 +32,29 @@ rates from 4 Hz (Wf) or 160 Hz (the others) to 20 kHz):
   high frequency; an integer delay of ``round(lead)`` samples is appended so that the remaining
   time offset is within half a sample. A pure delay changes no ride metric (a_w, MTVV, VDV, crest
   factor); the phase left after removing that delay (the dispersion) is reported by the tests.
+
+The design (scipy.signal's ``bilinear_zpk``, ``freqz_zpk`` and ``zpk2sos``) runs once per
+weighting and sample rate; its sections are kept in truckdyn's cache folder
+(:func:`truckdyn._jitcache.cache_dir`, a JSON file per weighting and rate, named by a hash of
+this module's source and the scipy and numpy versions, floats written exactly), so that a fresh
+process filters without importing scipy.signal, which imports most of scipy (0.6-1 s). The
+filter itself is the direct form II transposed recursion of ``scipy.signal.sosfilt``, compiled
+(:func:`sosfilt`; equal to scipy's to the last bit, ``tests/test_weighting.py``).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import signal as _sig
-from scipy.integrate import trapezoid as _trapezoid
+from numba import njit
 
 from truckdyn.errors import InputError
 from truckdyn.metrics._checks import array_nd, positive, signal_1d
@@ -194,6 +205,8 @@ def _bilinear_prewarped(num: np.ndarray, den: np.ndarray, fs: float,
     p_a = np.roots(den)
     if len(num) == 3 and num[1] == 0.0 and num[2] == 0.0:  # s^2: double zero at DC
         z_a = np.zeros(2)
+    from scipy import signal as _sig
+
     z, p, k = _sig.bilinear_zpk(z_a, p_a, b[0] / den[0], fs_w)
     return np.asarray(z, complex), np.asarray(p, complex), float(np.real(k))
 
@@ -253,6 +266,8 @@ def _design_zpk(name: str, fs: float) -> tuple[np.ndarray, np.ndarray, float, in
     p = np.concatenate(ps)
     # align the time: the lead of the digital filter (LS slope of the phase difference over the
     # band where the weighting is at least a tenth of its peak) rounded to whole samples
+    from scipy import signal as _sig
+
     wgrid = np.linspace(1e-4, 2.0 * math.pi / 3.0, 2000)
     _, hd = _sig.freqz_zpk(z, p, k, worN=wgrid)
     ha = weighting_response(w.name, wgrid * fs / (2.0 * math.pi))
@@ -274,8 +289,59 @@ def _check_band(w: Weighting, fs: float) -> None:
             f"0-{nyq:g} Hz (pass check_band=False to weight anyway)")
 
 
+@lru_cache(maxsize=1)
+def _design_tag() -> str:
+    """Hash of what the designed sections depend on: this module's source, scipy, numpy."""
+    import scipy  # the package only (its submodules load lazily)
+
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    h.update(f"scipy {scipy.__version__} numpy {np.__version__}".encode())
+    return h.hexdigest()[:16]
+
+
+def _stored_path(name: str, fs: float) -> Path:
+    from truckdyn._jitcache import cache_dir
+
+    return cache_dir() / "weightings" / f"{name}-{fs!r}-{_design_tag()}.json"
+
+
+def _stored_sos(name: str, fs: float) -> np.ndarray | None:
+    """The sections of an earlier design from the cache folder, or None."""
+    try:
+        rows = json.loads(_stored_path(name, fs).read_text(encoding="utf-8"))
+        sos = np.array(rows, dtype=float)
+    except (OSError, ValueError, TypeError):  # not there yet, unreadable, or not a table
+        return None
+    if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(np.isfinite(sos)):
+        return None
+    return sos
+
+
+def _store_sos(name: str, fs: float, sos: np.ndarray) -> None:
+    """Keep designed sections in the cache folder (atomically; no cache is no error)."""
+    try:
+        path = _stored_path(name, fs)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(sos.tolist()), encoding="utf-8")  # floats by repr: exact
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
 @lru_cache(maxsize=64)
 def _sos_cached(name: str, fs: float) -> np.ndarray:
+    sos = _stored_sos(name, fs)
+    if sos is None:
+        sos = _design_sos(name, fs)
+        _store_sos(name, fs, sos)
+    sos.setflags(write=False)
+    return sos
+
+
+def _design_sos(name: str, fs: float) -> np.ndarray:
+    from scipy import signal as _sig
+
     z, p, k, delay = _design_zpk(name, fs)
     sos = _sig.zpk2sos(z, p, k)
     # a pure delay of ``delay`` samples as extra sections z^-1 or z^-2 (zpk2sos would cancel
@@ -288,9 +354,7 @@ def _sos_cached(name: str, fs: float) -> np.ndarray:
         row[0, 3] = 1.0
         rows.append(row)
         delay -= step
-    sos = np.concatenate(rows, axis=0)
-    sos.setflags(write=False)
-    return sos
+    return np.concatenate(rows, axis=0)
 
 
 def weighting_sos(name: str, fs: float, *, check_band: bool = True) -> np.ndarray:
@@ -321,7 +385,38 @@ def apply_weighting(signal: Any, fs: float, name: str = "Wk", *, check_band: boo
     fs = positive(fs, "fs", "Hz")
     x = array_nd(signal, "signal", min_len=2)
     sos = weighting_sos(name, fs, check_band=check_band)
-    return _sig.sosfilt(sos, x, axis=-1)
+    return sosfilt(sos, x)
+
+
+@njit(cache=True)
+def _sosfilt_rows(sos: np.ndarray, x: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
+    n_rows, n = x.shape
+    n_sec = sos.shape[0]
+    y = np.empty_like(x)
+    zi = np.zeros((n_sec, 2))
+    for r in range(n_rows):
+        zi[:, :] = 0.0
+        for i in range(n):
+            x_cur = x[r, i]
+            for s in range(n_sec):
+                x_new = sos[s, 0] * x_cur + zi[s, 0]
+                zi[s, 0] = sos[s, 1] * x_cur - sos[s, 4] * x_new + zi[s, 1]
+                zi[s, 1] = sos[s, 2] * x_cur - sos[s, 5] * x_new
+                x_cur = x_new
+            y[r, i] = x_cur
+    return y
+
+
+def sosfilt(sos: Any, x: Any) -> np.ndarray:
+    """``x`` (along its last axis) through second-order sections ``sos`` (rows ``b0 b1 b2 1 a1
+    a2``), from rest: the direct form II transposed recursion of ``scipy.signal.sosfilt``
+    (same operations in the same order), compiled so that no scipy.signal import is needed."""
+    s_ = np.ascontiguousarray(sos, dtype=float)
+    if s_.ndim != 2 or s_.shape[1] != 6 or not np.all(s_[:, 3] == 1.0):
+        raise InputError("sos: expected rows b0 b1 b2 1 a1 a2 (a0 = 1)")
+    xa = np.asarray(x, dtype=float)
+    flat = np.ascontiguousarray(xa.reshape(-1, xa.shape[-1]))
+    return _sosfilt_rows(s_, flat).reshape(xa.shape)
 
 
 def weighted_rms_from_psd(f: Any, psd: Any, name: str | None = None,
@@ -353,7 +448,9 @@ def weighted_rms_from_psd(f: Any, psd: Any, name: str | None = None,
     x = np.concatenate([[lo], fa[inner], [hi]])
     y = np.concatenate([[np.interp(lo, fa, integrand)], integrand[inner],
                         [np.interp(hi, fa, integrand)]])
-    return float(math.sqrt(max(_trapezoid(y, x), 0.0)))
+    from scipy.integrate import trapezoid
+
+    return float(math.sqrt(max(trapezoid(y, x), 0.0)))
 
 
 __all__ = [
@@ -362,6 +459,7 @@ __all__ = [
     "analog_sections",
     "apply_weighting",
     "get_weighting",
+    "sosfilt",
     "weighted_rms_from_psd",
     "weighting",
     "weighting_response",

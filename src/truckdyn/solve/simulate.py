@@ -17,15 +17,18 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from truckdyn.errors import ConvergenceError, InputError
 from truckdyn.solve import engine
+from truckdyn.solve.record import RunRecord
 from truckdyn.solve.stability import check_time_step
 from truckdyn.vehicle.model import Contact, VehicleModel
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 #: length (m) over which the road is faded in at the start of every contact's path
 FADE_IN = 5.0
@@ -207,7 +210,7 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
              duration: float | None = None, distance: float | None = None, dt: float = 1e-3,
              output_dt: float | None = None, check_dt: bool = True, seed: int | None = None,
              output_dtype: str = "float64", structure: Any = None, start: float | None = None,
-             lateral: float = 0.0) -> xr.Dataset:
+             lateral: float = 0.0, as_record: bool = False) -> xr.Dataset | RunRecord:
     """Simulate ``model`` driving over ``profile`` (a :class:`truckdyn.road.RoadProfile`).
 
     Parameters
@@ -226,6 +229,8 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     start : road position (m) of the vehicle's first axle at ``t = 0``; default: the rearmost
         tyre on the profile's start, or with structures far enough before them for the fade-in.
     lateral : the vehicle's lateral position (m, left positive) on the road.
+    as_record : return the same variables as a :class:`~truckdyn.solve.record.RunRecord`
+        (numpy arrays, no xarray import; ``.to_dataset()`` gives the dataset).
 
     dt : also ``"auto"``: the largest stable step up to 4 ms (vehicle and structures), halved
         and retried when the run diverges (:func:`truckdyn.solve.auto_step.simulate_auto`).
@@ -244,7 +249,8 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
         return simulate_auto(model, profile, speed, dt_max=dt_max, output_dt=output_dt,
                              duration=duration, distance=distance, check_dt=check_dt,
                              seed=seed, output_dtype=output_dtype, simulate=simulate,
-                             structure=structures or None, start=start, lateral=lateral)
+                             structure=structures or None, start=start, lateral=lateral,
+                             as_record=as_record)
     profile, speed, duration, distance, dt, output_dt, output_dtype = normalize_run_args(
         profile, speed, duration, distance, dt, output_dt, output_dtype, model=model,
         flat_ok=bool(structures)).astuple()
@@ -254,21 +260,22 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     return simulate_vehicles([VehicleRun(model, speed, start, lateral)], profile,
                              duration=duration, distance=distance, dt=dt, output_dt=output_dt,
                              check_dt=check_dt, seed=seed, output_dtype=output_dtype,
-                             structure=structures)[0]
+                             structure=structures, as_record=as_record)[0]
 
 
 def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float | None = None,
                       distance: float | None = None, dt: float = 1e-3,
                       output_dt: float | None = None, check_dt: bool = True,
                       seed: int | None = None, output_dtype: str = "float64",
-                      structure: Any = None) -> list[xr.Dataset]:
+                      structure: Any = None, as_record: bool = False
+                      ) -> list[xr.Dataset] | list[RunRecord]:
     """Simulate several vehicles on one road (and its structures) in one run.
 
     Each :class:`VehicleRun` has its own model, speed history, start and lateral position;
     ``distance`` is the first vehicle's travel. The vehicles interact only through the
     structures they load (a run without structures is the same as separate runs). Returns one
-    dataset per vehicle, each with the structures' outputs. See :func:`simulate` for the other
-    arguments.
+    dataset (``as_record``: :class:`~truckdyn.solve.record.RunRecord`) per vehicle, each with
+    the structures' outputs. See :func:`simulate` for the other arguments.
     """
     if not runs:
         raise InputError("runs: no vehicle to simulate")
@@ -427,10 +434,10 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
             nac = len(m.controls)
             extra = control_extra(m, out.cmd[:, ja:ja + nac], out.pw[:, ja:ja + nac], extra)
             ja += nac
-        ds = build_dataset(m, profile, t, out.q[:, jq:jq + nq], out.qd[:, jq:jq + nq],
-                           out.qdd[:, jq:jq + nq], out.x[:, je:je + nel],
-                           out.f[:, je:je + nel], out.r[:, jc:jc + ncn], meta, extra)
-        datasets.append(ds)
+        rec = run_record(m, profile, t, out.q[:, jq:jq + nq], out.qd[:, jq:jq + nq],
+                         out.qdd[:, jq:jq + nq], out.x[:, je:je + nel],
+                         out.f[:, je:je + nel], out.r[:, jc:jc + ncn], meta, extra)
+        datasets.append(rec if as_record else rec.to_dataset())
         jq, je, jc = jq + nq, je + nel, jc + ncn
     return datasets
 
@@ -588,6 +595,15 @@ def build_dataset(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarra
                   ) -> xr.Dataset:
     """Label the engine's raw outputs (also used by the ``solve_ivp`` reference); ``extra``:
     further ``(data_vars, coords, attrs)`` built into the same dataset (the structures')."""
+    return run_record(model, profile, t, q, qd, qdd, xe, fe, road, meta, extra).to_dataset()
+
+
+def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
+               qd: np.ndarray, qdd: np.ndarray, xe: np.ndarray, fe: np.ndarray,
+               road: np.ndarray, meta: dict[str, Any],
+               extra: tuple[dict[str, Any], dict[str, Any], dict[str, Any]] | None = None
+               ) -> RunRecord:
+    """The labelled outputs of :func:`build_dataset` as a :class:`RunRecord` (no xarray)."""
     assert model.x_static is not None
     names = [e.name for e in model.elements]
     tires = [i for i, e in enumerate(model.elements) if e.role == "tire"]
@@ -642,9 +658,8 @@ def build_dataset(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarra
     if extra is not None:
         data.update(extra[0])
         coords.update(extra[1])
-    ds = xr.Dataset(data_vars=data, coords=coords)  # one construction, no per-variable merge
     pm = getattr(profile, "meta", {}) or {}
-    ds.attrs.update({
+    attrs = {
         "truckdyn_kind": "run",
         "vehicle": model.name,
         "mode": model.mode,
@@ -662,5 +677,5 @@ def build_dataset(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarra
         "dt_s": float(meta["dt"]),
         "output_dt_s": float(meta["output_dt"]),
         **({} if extra is None else extra[2]),
-    })
-    return ds
+    }
+    return RunRecord(data, coords, attrs)  # to_dataset: one construction, no per-variable merge

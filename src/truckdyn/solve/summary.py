@@ -30,9 +30,11 @@ the reports and the frequency domain use the same values under the same names:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import xarray as xr
+if TYPE_CHECKING:  # a run may be a RunRecord: no xarray import for metrics
+    import xarray as xr
+
 
 _NAN = float("nan")
 
