@@ -11,9 +11,9 @@ targets:
 
 ``--python`` runs the same commands with another interpreter too (for instance a checkout of
 ``main`` in its own virtual environment: ``--python /path/to/main/.venv/bin/python``) and prints
-its figures in a second column, measured in the same run, so that the comparison sees the same
-machine load. The load average (``os.getloadavg``) is printed before and after: on a shared
-machine the figures scatter with it.
+its figures in a second column, measured in the same run (the two take turns), so that the
+comparison sees the same machine load. The load average (``os.getloadavg``) is printed before
+and after: on a shared machine the figures scatter with it.
 """
 
 from __future__ import annotations
@@ -44,15 +44,21 @@ def run_once(python: str, args: list[str]) -> tuple[float, float]:
     return wall, cpu
 
 
-def measure(python: str, args: list[str], repeat: int) -> tuple[float, float, float]:
-    """(median wall, best wall, median CPU) over ``repeat`` runs after one warm-up run."""
-    run_once(python, args)
-    walls, cpus = [], []
+def measure(pythons: list[str], args: list[str], repeat: int
+            ) -> list[tuple[float, float, float]]:
+    """(median wall, best wall, median CPU) of each interpreter over ``repeat`` runs after one
+    warm-up run each; the interpreters take turns, so that they see the same machine load."""
+    for py in pythons:
+        run_once(py, args)
+    walls: list[list[float]] = [[] for _ in pythons]
+    cpus: list[list[float]] = [[] for _ in pythons]
     for _ in range(repeat):
-        w, c = run_once(python, args)
-        walls.append(w)
-        cpus.append(c)
-    return statistics.median(walls), min(walls), statistics.median(cpus)
+        for i, py in enumerate(pythons):
+            w, c = run_once(py, args)
+            walls[i].append(w)
+            cpus[i].append(c)
+    return [(statistics.median(w), min(w), statistics.median(c))
+            for w, c in zip(walls, cpus, strict=True)]
 
 
 def main() -> None:
@@ -69,8 +75,7 @@ def main() -> None:
     print(head)
     for name, (args, target) in COMMANDS.items():
         row = f"{name:18s} {target:6.2f}s"
-        for _, py in pythons:
-            med, best, cpu = measure(py, args, a.repeat)
+        for med, best, cpu in measure([py for _, py in pythons], args, a.repeat):
             row += f" | {med:11.3f}s {best:5.3f}s {cpu:5.3f}s"
         print(row, flush=True)
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -128,9 +128,11 @@ def _structures(structure: Any) -> list[Any]:
     """The run's structures (none, one model, a list, or files/names to load)."""
     if structure is None:
         return []
+    items = structure if isinstance(structure, list | tuple) else [structure]
+    if not items:
+        return []  # before the import: a run without structures needs no structure schema
     from truckdyn.structure import StructureModel, load_structure
 
-    items = structure if isinstance(structure, list | tuple) else [structure]
     out = []
     for it in items:
         out.append(it if isinstance(it, StructureModel) else load_structure(it))
