@@ -35,6 +35,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # a run may be a RunRecord: no xarray import for metrics
     import xarray as xr
 
+    from truckdyn.solve.record import RunRecord
+
 
 _NAN = float("nan")
 
@@ -83,8 +85,9 @@ def metrics_of(ev: Any) -> dict[str, Any]:
     return out
 
 
-def run_metrics(ds: xr.Dataset, skip: float | None = None) -> dict[str, Any]:
-    """The ``metrics`` dict of a run dataset (see the module docstring); ``skip`` in s."""
+def run_metrics(ds: xr.Dataset | RunRecord, skip: float | None = None) -> dict[str, Any]:
+    """The ``metrics`` dict of a run dataset or :class:`~truckdyn.solve.record.RunRecord` (see
+    the module docstring); ``skip`` in s."""
     from truckdyn.analysis.chapter import evaluate_run
     from truckdyn.control.metrics import add_control_metrics
 
