@@ -6,11 +6,11 @@ the step its time-step check accepts up to 4 ms: the engine call of ``simulate``
 (:func:`truckdyn.solve.engine.integrate`, one compiled kernel for every vehicle) against the
 same problem integrated by a kernel written for that vehicle alone
 (``benchmarks/specialised_kernel.py``: topology and constants unrolled, the element kernels
-called directly, the same RK4), best of 5, side by side in one process; the ratio, and the
-largest difference of the recorded histories relative to their range (the same arithmetic up
-to the reassociation fast-math allows). The specialised kernel's own compilation (seconds per
-vehicle) is not in its time. Also the fixed cost of ``simulate`` outside the engine (road rows,
-equilibrium cache, dataset), as the whole call minus the engine call.
+called directly, the same RK4), least CPU time of 7 calls, side by side in one process; the
+ratio, and the largest difference of the recorded histories relative to their range (the same
+arithmetic up to the reassociation fast-math allows). The specialised kernel's own compilation
+(seconds per vehicle) is not in its time. Also the fixed cost of ``simulate`` outside the
+engine (road rows, equilibrium cache, dataset), as the whole call minus the engine call.
 """
 
 from __future__ import annotations
@@ -34,19 +34,22 @@ SPEED = 60 / 3.6
 DURATION = 60.0
 
 
-def best(fn, n: int = 5) -> float:
+def best(fn, n: int = 7) -> float:
+    """Least CPU time of ``n`` calls (s): the engine runs on one thread, and on a shared machine
+    the process's CPU time is steadier than the wall clock."""
     b = float("inf")
     for _ in range(n):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        b = min(b, time.perf_counter() - t0)
+        b = min(b, time.process_time() - t0)
     return b
 
 
 def main() -> None:
     names = [n for n in library_names() if not n.endswith(("-linear", "-unladen"))]
     roads = {}
-    print(f"python {sys.version.split()[0]}; {DURATION:g} s on class C at 60 km/h, best of 5")
+    print(f"python {sys.version.split()[0]}; {DURATION:g} s on class C at 60 km/h, least CPU "
+          "time of 7 calls")
     print(f"{'vehicle':32s} {'dt':>6s} {'engine':>9s} {'special':>9s} {'ratio':>6s} "
           f"{'simulate':>9s} {'outside':>8s}  max diff")
     ratios = []

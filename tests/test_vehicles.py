@@ -407,3 +407,42 @@ def test_engine_right_hand_side_has_no_reference_counting() -> None:
         f.compile(sig)
         ir = f.inspect_llvm(sig)
         assert ("NRT_incref" in ir or "NRT_decref" in ir) == refcounted, opts
+
+
+def test_engine_step_loop_has_no_reference_counting() -> None:
+    # the step loop inlines the right-hand side (with every element kernel) once; it must be
+    # compiled without the refcount runtime too, or the saving of the inlining is lost to
+    # atomic incref/decref pairs per element and stage. Called here directly (at rest in
+    # static equilibrium on a flat road: it stays there) so that numba lists its signature
+    from truckdyn.components.base import MAXSTATE
+    from truckdyn.control.kernels import no_control
+    from truckdyn.solve import engine
+
+    if not engine.RHS_OPTIONS:
+        pytest.skip("this numba has no _nrt option: the engine runs with the runtime (slower)")
+    m = load_vehicle("three-axle-balanced-spatial")
+    vm = m.engine_data()
+    n, ne, nc = m.n_dof, len(m.elements), len(m.contacts)
+    nstate = int(m.state_offsets()[1])
+    ns = nstate + MAXSTATE
+    st = np.zeros(ns)
+    st[:nstate] = m.s_static
+    nsteps = 20
+    z = np.zeros
+    wk = engine.Work(z(n + 1), z((4, n + 1)), z((4, n + 1)), z(ns), z((4, ns)), z(0), z(0), z(0),
+                     z((4, 0)), z((4, 0)), z(0), z((nc, 0)), z((nc, 0)), z(nc, dtype=np.int64),
+                     z(nc), z(nc), z(ne), z(ne), z(ne))
+    out = engine.make_outputs(nsteps + 1, n, ne, nc)
+    q, qd = z(n + 1), z(n + 1)
+    engine._steps(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
+                  engine.NO_MODAL_STEP, nstate, 1e-3, nsteps, 1, q, qd, st, z(0), z(0), wk, out)
+    assert out.status[0] == engine.OK
+    assert np.abs(out.q).max() < 1e-9 and np.abs(out.qdd).max() < 1e-9
+    # compiled afresh (the IR of a function loaded from numba's cache cannot be inspected)
+    from numba import njit
+
+    sig = engine._steps.signatures[0]
+    f = njit(cache=False, fastmath=engine.FASTMATH, **engine.RHS_OPTIONS)(engine._steps.py_func)
+    f.compile(sig)
+    ir = f.inspect_llvm(sig)
+    assert "NRT_incref" not in ir and "NRT_decref" not in ir

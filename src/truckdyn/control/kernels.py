@@ -153,7 +153,7 @@ def continuous_commands(cc: np.ndarray, cv: np.ndarray, q: np.ndarray, qd: np.nd
                                     cv[a, 3], cv[a, 4], cv[a, 5], cv[a, 6], fd, vr)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
                      qdd: np.ndarray, zr: np.ndarray, par: np.ndarray) -> None:
     """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold);

@@ -152,7 +152,7 @@ def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
     return z0 + fr * (z1 - z0), (z1 - z0) / rd.pdx * rd.spd[v, hk]
 
 
-@njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
          hk: int, vm: EngineModel, cc: np.ndarray, cv: np.ndarray, rd: RoadData,
          sd: StructureData,
@@ -207,8 +207,6 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         for k in range(wh):
             qdd[vm.h_idx[e, k]] -= vm.h_val[e, k] * f
         if nm > 0 and r >= 0 and on[r] >= 0:
-            # the tyre's force (tension positive: negative when it presses down) on the
-            # structure at its contact, through the mode shapes there
             for m in range(nm):
                 gen[m] += phi[r, m] * f
     if nm > 0:
@@ -244,6 +242,9 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     Outputs are filled row by row; ``out.status`` receives ``[code, step, element]`` (code 1: a
     force became non-finite, or a coordinate left +-10 m (rad) or its rate +-1000 m/s, at that
     step; element ``ne + j`` names coordinate ``j``).
+
+    This function allocates the work arrays; the steps run in :func:`_steps`, compiled without
+    numba's reference-counting runtime.
     """
     n = q_init.shape[0]
     ne = vm.kind.shape[0]
@@ -256,43 +257,71 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     qd[:n] = qd_init
     st = np.zeros(ns)
     st[:nstate] = s_init[:nstate]
-    qt = np.zeros(n + 1)
-    v2 = np.zeros(n + 1)
-    v3 = np.zeros(n + 1)
-    v4 = np.zeros(n + 1)
-    stt = np.zeros(ns)
-    a1 = np.zeros(n + 1)
-    a2 = np.zeros(n + 1)
-    a3 = np.zeros(n + 1)
-    a4 = np.zeros(n + 1)
-    d1 = np.zeros(ns)
-    d2 = np.zeros(ns)
-    d3 = np.zeros(ns)
-    d4 = np.zeros(ns)
-    eta = np.zeros(nm)
-    etad = np.zeros(nm)
-    eta_a = np.zeros(nm)  # ETDRK4's stage a (its stage c starts from it)
-    etad_a = np.zeros(nm)
-    et = np.zeros(nm)
-    ev2 = np.zeros(nm)
-    ev3 = np.zeros(nm)
-    ev4 = np.zeros(nm)
-    ea1 = np.zeros(nm)
-    ea2 = np.zeros(nm)
-    ea3 = np.zeros(nm)
-    ea4 = np.zeros(nm)
-    gen = np.zeros(nm)
-    phi = np.zeros((nin, nm))
-    dphi = np.zeros((nin, nm))
-    on = np.zeros(nin, dtype=np.int64)
-    zr = np.zeros(nin)  # zero before the first step: the road at rest (a sampled controller's
-    zrd = np.zeros(nin)  # first update reads it)
-    xe = np.empty(ne)
-    fe = np.empty(ne)
-    ve = np.empty(ne)
+    wk = Work(np.zeros(n + 1), np.zeros((4, n + 1)), np.zeros((4, n + 1)), np.zeros(ns),
+              np.zeros((4, ns)), np.zeros(nm), np.zeros(nm), np.zeros(nm), np.zeros((4, nm)),
+              np.zeros((4, nm)), np.zeros(nm), np.zeros((nin, nm)), np.zeros((nin, nm)),
+              np.zeros(nin, dtype=np.int64), np.zeros(nin), np.zeros(nin), np.empty(ne),
+              np.empty(ne), np.empty(ne))
+    _steps(vm, ctl, rd, sd, ms, nstate, dt, nsteps, rec_every, q, qd, st,
+           np.zeros(nm), np.zeros(nm), wk, out)
+
+
+class Work(NamedTuple):
+    """Work arrays of :func:`_steps` (rows ``k`` of the 2-D ones: RK4 stage ``k``)."""
+
+    qt: np.ndarray  # (n + 1,) coordinates at the stage
+    vs: np.ndarray  # (4, n + 1) their rates at the stages (row 0: q' at the step's start)
+    acc: np.ndarray  # (4, n + 1) accelerations at the stages
+    stt: np.ndarray  # (ns,) element states at the stage
+    dst: np.ndarray  # (4, ns) their rates at the stages
+    eta_a: np.ndarray  # (nm,) ETDRK4's stage a (its stage c starts from it)
+    etad_a: np.ndarray
+    et: np.ndarray  # (nm,) modal coordinates at the stage
+    ev: np.ndarray  # (4, nm) their rates at the stages
+    ea: np.ndarray  # (4, nm) modal forcing (or accelerations) at the stages
+    gen: np.ndarray  # (nm,) generalised forces of the tyres
+    phi: np.ndarray  # (n_contacts, nm) mode shapes under the contacts
+    dphi: np.ndarray
+    on: np.ndarray  # (n_contacts,) int64 structure under each contact (-1: none)
+    zr: np.ndarray  # (n_contacts,) road (and structure) under the contacts
+    zrd: np.ndarray
+    xe: np.ndarray  # (ne,) element deflections, forces, rates at the stage
+    fe: np.ndarray
+    ve: np.ndarray
+
+
+#: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
+_C = (0.0, 0.5, 0.5, 1.0)
+
+
+@njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
+def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
+           ms: ModalStep, nstate: int, dt: float, nsteps: int, rec_every: int, q: np.ndarray,
+           qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray, wk: Work,
+           out: Outputs) -> None:
+    """The step loop of :func:`integrate`: the four RK4 stages in one loop around one inlined
+    right-hand side (one copy of the element dispatch; every array stays in registers or
+    cache, no call per stage), allocating nothing."""
+    n = q.shape[0] - 1
+    ne = vm.kind.shape[0]
+    nin = rd.prof.shape[0]
+    nm = eta.shape[0]
+    ns = st.shape[0]
     na = ctl.el.shape[0]
     cc = ctl.cc
     cv = ctl.cv
+    qt = wk.qt
+    vs = wk.vs
+    acc = wk.acc
+    stt = wk.stt
+    dst = wk.dst
+    et = wk.et
+    ev = wk.ev
+    ea = wk.ea
+    xe = wk.xe
+    fe = wk.fe
+    ve = wk.ve
+    zr = wk.zr
     h = dt
     rec = 0
     status = out.status
@@ -300,116 +329,103 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     status[1] = -1
     status[2] = -1
     for step in range(nsteps + 1):
-        hk = 2 * step
         if na > 0:
-            sampled_commands(ctl, step, q, qd, a4, zr, vm.par)
-        _rhs(q, qd, st, eta, etad, hk, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a1, d1,
-             ea1, xe, fe, ve)
-        if step % rec_every == 0:
-            bad = -1
-            for e in range(ne):
-                if not np.isfinite(fe[e]):
-                    bad = e
-                    break
-            for j in range(n):
-                if not (abs(q[j]) < 10.0 and abs(qd[j]) < 1e3):  # m (rad), m/s: nonsense
-                    if bad < 0:
-                        bad = ne + j
-                    break
-            for m in range(nm):
-                if not np.isfinite(eta[m]):
-                    if bad < 0:
-                        bad = ne + n + m
-                    break
-            if bad >= 0:
-                status[0] = DIVERGED
-                status[1] = step
-                status[2] = bad
-                return
-            for j in range(n):
-                out.q[rec, j] = q[j]
-                out.qd[rec, j] = qd[j]
-                out.qdd[rec, j] = a1[j]
-            for e in range(ne):
-                out.x[rec, e] = xe[e]
-                out.f[rec, e] = fe[e]
-            for i in range(nin):
-                out.r[rec, i] = zr[i]
-            for a in range(na):
-                e = ctl.el[a]
-                out.cmd[rec, a] = vm.par[e, 0]
-                out.pw[rec, a] = fe[e] * ve[e]
-            for m in range(nm):
-                out.eta[rec, m] = eta[m]
-                out.etad[rec, m] = etad[m]
-            if out.s.shape[0] > rec and out.s.shape[1] >= nstate:
+            sampled_commands(ctl, step, q, qd, acc[3], zr, vm.par)
+        for k in range(4):
+            hk = 2 * step + (k + 1) // 2
+            if k == 0:
+                for j in range(n + 1):
+                    qt[j] = q[j]
+                    vs[0, j] = qd[j]
+                for j in range(ns):
+                    stt[j] = st[j]
+                for m in range(nm):
+                    et[m] = eta[m]
+                    ev[0, m] = etad[m]
+            else:
+                c = _C[k] * h
+                for j in range(n):
+                    qt[j] = q[j] + c * vs[k - 1, j]
+                    vs[k, j] = qd[j] + c * acc[k - 1, j]
                 for j in range(nstate):
-                    out.s[rec, j] = st[j]
-            rec += 1
-        if step == nsteps:
-            break
-        # stage 2: y + h/2 k1
+                    stt[j] = st[j] + c * dst[k - 1, j]
+                for m in range(nm):
+                    if ms.etd[m] != 0:
+                        if k < 3:  # a = E2 u + q N(u);  b = E2 u + q N(a)
+                            g = ea[k - 1, m]
+                            e0 = eta[m]
+                            e1 = etad[m]
+                        else:  # c = E2 a + q (2 N(b) - N(u))
+                            g = 2.0 * ea[2, m] - ea[0, m]
+                            e0 = wk.eta_a[m]
+                            e1 = wk.etad_a[m]
+                        et[m] = ms.E2[m, 0, 0] * e0 + ms.E2[m, 0, 1] * e1 + ms.q[m, 0] * g
+                        ev[k, m] = ms.E2[m, 1, 0] * e0 + ms.E2[m, 1, 1] * e1 + ms.q[m, 1] * g
+                    else:
+                        et[m] = eta[m] + c * ev[k - 1, m]
+                        ev[k, m] = etad[m] + c * ea[k - 1, m]
+                    if k == 1:
+                        wk.eta_a[m] = et[m]
+                        wk.etad_a[m] = ev[1, m]
+            _rhs(qt, vs[k], stt, et, ev[k], hk, vm, cc, cv, rd, sd, zr, wk.zrd, wk.phi,
+                 wk.dphi, wk.on, wk.gen, acc[k], dst[k], ea[k], xe, fe, ve)
+            if k == 0 and step % rec_every == 0:
+                bad = -1
+                for e in range(ne):
+                    if not np.isfinite(fe[e]):
+                        bad = e
+                        break
+                for j in range(n):
+                    if not (abs(q[j]) < 10.0 and abs(qd[j]) < 1e3):  # m (rad), m/s: nonsense
+                        if bad < 0:
+                            bad = ne + j
+                        break
+                for m in range(nm):
+                    if not np.isfinite(eta[m]):
+                        if bad < 0:
+                            bad = ne + n + m
+                        break
+                if bad >= 0:
+                    status[0] = DIVERGED
+                    status[1] = step
+                    status[2] = bad
+                    return
+                for j in range(n):
+                    out.q[rec, j] = q[j]
+                    out.qd[rec, j] = qd[j]
+                    out.qdd[rec, j] = acc[0, j]
+                for e in range(ne):
+                    out.x[rec, e] = xe[e]
+                    out.f[rec, e] = fe[e]
+                for i in range(nin):
+                    out.r[rec, i] = zr[i]
+                for a in range(na):
+                    e = ctl.el[a]
+                    out.cmd[rec, a] = vm.par[e, 0]
+                    out.pw[rec, a] = fe[e] * ve[e]
+                for m in range(nm):
+                    out.eta[rec, m] = eta[m]
+                    out.etad[rec, m] = etad[m]
+                if out.s.shape[0] > rec and out.s.shape[1] >= nstate:
+                    for j in range(nstate):
+                        out.s[rec, j] = st[j]
+                rec += 1
+            if step == nsteps:
+                return
         for j in range(n):
-            qt[j] = q[j] + 0.5 * h * qd[j]
-            v2[j] = qd[j] + 0.5 * h * a1[j]
+            q[j] += h / 6.0 * (vs[0, j] + 2.0 * vs[1, j] + 2.0 * vs[2, j] + vs[3, j])
+            qd[j] += h / 6.0 * (acc[0, j] + 2.0 * acc[1, j] + 2.0 * acc[2, j] + acc[3, j])
         for j in range(nstate):
-            stt[j] = st[j] + 0.5 * h * d1[j]
-        for m in range(nm):
-            if ms.etd[m] != 0:  # a = E2 u + q N(u)
-                et[m] = ms.E2[m, 0, 0] * eta[m] + ms.E2[m, 0, 1] * etad[m] + ms.q[m, 0] * ea1[m]
-                ev2[m] = ms.E2[m, 1, 0] * eta[m] + ms.E2[m, 1, 1] * etad[m] + ms.q[m, 1] * ea1[m]
-            else:
-                et[m] = eta[m] + 0.5 * h * etad[m]
-                ev2[m] = etad[m] + 0.5 * h * ea1[m]
-            eta_a[m] = et[m]
-            etad_a[m] = ev2[m]
-        _rhs(qt, v2, stt, et, ev2, hk + 1, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a2,
-             d2, ea2, xe, fe, ve)
-        # stage 3: y + h/2 k2
-        for j in range(n):
-            qt[j] = q[j] + 0.5 * h * v2[j]
-            v3[j] = qd[j] + 0.5 * h * a2[j]
-        for j in range(nstate):
-            stt[j] = st[j] + 0.5 * h * d2[j]
-        for m in range(nm):
-            if ms.etd[m] != 0:  # b = E2 u + q N(a)
-                et[m] = ms.E2[m, 0, 0] * eta[m] + ms.E2[m, 0, 1] * etad[m] + ms.q[m, 0] * ea2[m]
-                ev3[m] = ms.E2[m, 1, 0] * eta[m] + ms.E2[m, 1, 1] * etad[m] + ms.q[m, 1] * ea2[m]
-            else:
-                et[m] = eta[m] + 0.5 * h * ev2[m]
-                ev3[m] = etad[m] + 0.5 * h * ea2[m]
-        _rhs(qt, v3, stt, et, ev3, hk + 1, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a3,
-             d3, ea3, xe, fe, ve)
-        # stage 4: y + h k3
-        for j in range(n):
-            qt[j] = q[j] + h * v3[j]
-            v4[j] = qd[j] + h * a3[j]
-        for j in range(nstate):
-            stt[j] = st[j] + h * d3[j]
-        for m in range(nm):
-            if ms.etd[m] != 0:  # c = E2 a + q (2 N(b) - N(u))
-                g = 2.0 * ea3[m] - ea1[m]
-                et[m] = ms.E2[m, 0, 0] * eta_a[m] + ms.E2[m, 0, 1] * etad_a[m] + ms.q[m, 0] * g
-                ev4[m] = ms.E2[m, 1, 0] * eta_a[m] + ms.E2[m, 1, 1] * etad_a[m] + ms.q[m, 1] * g
-            else:
-                et[m] = eta[m] + h * ev3[m]
-                ev4[m] = etad[m] + h * ea3[m]
-        _rhs(qt, v4, stt, et, ev4, hk + 2, vm, cc, cv, rd, sd, zr, zrd, phi, dphi, on, gen, a4,
-             d4, ea4, xe, fe, ve)
-        for j in range(n):
-            q[j] += h / 6.0 * (qd[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])
-            qd[j] += h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])
-        for j in range(nstate):
-            st[j] += h / 6.0 * (d1[j] + 2.0 * d2[j] + 2.0 * d3[j] + d4[j])
+            st[j] += h / 6.0 * (dst[0, j] + 2.0 * dst[1, j] + 2.0 * dst[2, j] + dst[3, j])
         for m in range(nm):
             if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
-                gab = 2.0 * (ea2[m] + ea3[m])
+                gab = 2.0 * (ea[1, m] + ea[2, m])
                 e0 = eta[m]
                 e1 = etad[m]
-                eta[m] = (ms.E[m, 0, 0] * e0 + ms.E[m, 0, 1] * e1 + ms.f1[m, 0] * ea1[m]
-                          + ms.f2[m, 0] * gab + ms.f3[m, 0] * ea4[m])
-                etad[m] = (ms.E[m, 1, 0] * e0 + ms.E[m, 1, 1] * e1 + ms.f1[m, 1] * ea1[m]
-                           + ms.f2[m, 1] * gab + ms.f3[m, 1] * ea4[m])
+                eta[m] = (ms.E[m, 0, 0] * e0 + ms.E[m, 0, 1] * e1 + ms.f1[m, 0] * ea[0, m]
+                          + ms.f2[m, 0] * gab + ms.f3[m, 0] * ea[3, m])
+                etad[m] = (ms.E[m, 1, 0] * e0 + ms.E[m, 1, 1] * e1 + ms.f1[m, 1] * ea[0, m]
+                           + ms.f2[m, 1] * gab + ms.f3[m, 1] * ea[3, m])
             else:
-                eta[m] += h / 6.0 * (etad[m] + 2.0 * ev2[m] + 2.0 * ev3[m] + ev4[m])
-                etad[m] += h / 6.0 * (ea1[m] + 2.0 * ea2[m] + 2.0 * ea3[m] + ea4[m])
+                eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])
+                etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])
