@@ -197,3 +197,53 @@ def test_levelled_spring_on_the_rig_keeps_its_gas_inside_the_band() -> None:
     t = sine_test(sp, 1.0, 0.015)
     closed = sine_test(DEFAULT_AIR_SPRING, 1.0, 0.015)
     np.testing.assert_allclose(t.force, closed.force, rtol=1e-12)
+
+
+# --- limits: constant area, no reservoir; the fall-back to the closed spring ----------------
+
+
+def test_constant_area_spring_gives_the_gradient_at_its_limit() -> None:
+    """A spring of constant effective area (area_gradient = 0 in the simulation): the fit
+    ends at that limit exactly, flags it, and recovers the other parameters (oracle: the
+    simulated spring)."""
+    sp = replace(DEFAULT_AIR_SPRING, area_gradient=0.0)
+    data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
+                            noise=0.01, seed=1)
+    res = fit_air_spring(data)
+    assert res.success, res.message
+    assert res.params["area_gradient"] == 0.0
+    assert "constant effective area" in res.unidentified()["area_gradient"]
+    assert "constant effective area" in res.extra["limit"]
+    assert res.params["area"] == pytest.approx(sp.area, rel=1e-3)
+    assert res.params["volume"] == pytest.approx(sp.volume, rel=0.02)
+    # ... while the default spring's gradient is identified (not at the limit)
+    res = fit_air_spring(air_spring_tests(DEFAULT_AIR_SPRING, (0.5, 2.0, 5.0), (0.01, 0.03),
+                                          cycles=3, stroke=0.06, noise=0.01, seed=1))
+    assert res.extra["limit"] is None and "area_gradient" not in res.unidentified()
+
+
+@pytest.mark.parametrize("kw", [{"reservoir": "orifice"},
+                                {"reservoir": "pipe", "fixed": {"pipe_length": 1.0}}],
+                         ids=["orifice", "pipe"])
+def test_reservoir_fit_to_a_closed_spring_falls_back(kw, tmp_path) -> None:
+    """Data of a spring without reservoir fitted with a reservoir connection: the fit falls
+    back to the closed spring (reservoir_volume = 0 exactly), flags the connection, and the
+    file written is that simpler component."""
+    sp = DEFAULT_AIR_SPRING
+    data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
+                            noise=0.01, seed=1)
+    res = fit_air_spring(data, **kw)
+    assert res.success, res.message
+    assert res.extra["reservoir"] == "none" and res.extra["requested_reservoir"] == kw["reservoir"]
+    assert res.model is not None and not res.model.has_reservoir
+    assert res.params["reservoir_volume"] == 0.0
+    why = res.unidentified()
+    assert "reservoir_volume" in why and "data consistent with" in why["reservoir_volume"]
+    assert "falls back to the closed spring" in res.extra["limit"]
+    for k in ("area", "area_gradient", "pressure"):
+        assert abs(res.params[k] - _true(sp, k)) < 4.0 * res.stderr[k], k
+    js = res.to_json()
+    assert js["identifiability"]["parameters"]["reservoir_volume"]["identifiable"] is False
+    path = write_fit_toml(res, tmp_path / "bag.toml")
+    again = registry.component_from_toml(path, "spring")
+    assert again == res.model and again.reservoir_volume == 0.0

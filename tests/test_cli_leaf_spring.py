@@ -170,3 +170,24 @@ def test_fit_cross_validate_stepwise_against_sine(capsys, tmp_path) -> None:
     code, stdout, _ = run(capsys, "fit", "leaf-spring", str(step), str(sine),
                           "--cross-validate")
     assert code == 0 and "model-form check (leaf spring)" in stdout
+
+
+def test_fit_of_a_linear_spring_shows_the_limit_in_json_table_and_file(capsys,
+                                                                         tmp_path) -> None:
+    from truckdyn.components.springs import LinearSpring
+    from truckdyn.rig.leaf_spring import stepwise_test
+
+    csv = stepwise_test(LinearSpring(6.0e5), noise=0.01, seed=2).write_csv(tmp_path / "l.csv")
+    params = tmp_path / "fit.toml"
+    code, stdout, stderr = run(capsys, "fit", "leaf-spring", str(csv), "--json", "--out",
+                               str(params))
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    band = doc["identifiability"]["parameters"]["band_low"]
+    assert band["identifiable"] is False and "frictionless spring" in band["reason"]
+    assert "linear spring" in doc["limit"]
+    assert spring_from_toml(params) == LinearSpring(doc["params"]["k_upper"])
+    assert "frictionless" in stderr  # the fall-back is said as a warning
+    code, stdout, stderr = run(capsys, "fit", "leaf-spring", str(csv))
+    assert code == 0
+    assert "limit model: linear spring" in stdout and "band_low" in stdout

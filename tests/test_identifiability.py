@@ -16,9 +16,11 @@ import pytest
 from truckdyn.components.dampers import BesingerDamper, besinger_drive_implicit
 from truckdyn.identify import besinger_sensitivity as bs
 from truckdyn.identify.identifiability import (
+    CHI2_1_99,
     Limit,
     assess,
     autocorrelation_factor,
+    chi2_quantile,
     covariance,
     limit_test,
     score_test,
@@ -210,3 +212,25 @@ def test_random_test_starts_from_the_measured_force() -> None:
         qm[k] -= h
         fd = (_predict(d, fref, qp, False)[0] - _predict(d, fref, qm, False)[0]) / (2 * h)
         assert np.max(np.abs(fd - jac[:, k])) < 1e-6 * np.max(np.abs(fd)), k
+
+
+def test_joint_score_test_of_two_columns_is_the_cost_decrease() -> None:
+    """Two parameters at their limit together: for a linear model the score statistic is the
+    cost decrease of the full least-squares fit over s^2 (an exact identity), tested against
+    the chi^2 quantile of 2 degrees of freedom."""
+    rng = np.random.default_rng(7)
+    m = 800
+    t = np.linspace(-1.0, 1.0, m)
+    x = np.column_stack([np.ones(m), t, t**2])
+    noise = rng.normal(0.0, 0.1, m)
+    assert chi2_quantile(1) == pytest.approx(CHI2_1_99, rel=1e-12)
+    for c, expect_limit in ((0.0, True), (0.08, False)):
+        y = 2.0 + c * (t + t**2) + noise
+        r0 = np.mean(y) - y
+        coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+        r1 = x @ coef - y
+        ok, stat = score_test(x, r0, [1, 2], quantile=chi2_quantile(2))
+        s2 = (r0 @ r0) / (m - 1)
+        if stat > 0.0:
+            assert stat == pytest.approx((r0 @ r0 - r1 @ r1) / s2, rel=1e-9)
+        assert ok == expect_limit

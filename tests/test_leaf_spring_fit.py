@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -24,6 +26,7 @@ from truckdyn.rig.leaf_spring import (
     sine_cycles_test,
     stepwise_test,
 )
+from truckdyn.rig.truth import MultiLeafFriction
 
 S = DEFAULT_LEAF_SPRING
 # a light front spring with a short transition, and a balanced-beam spring whose unloading
@@ -195,3 +198,124 @@ def test_fancher_fit_reports_identifiability() -> None:
     res = fit_leaf_spring([stepwise_test(elastic, noise=0.002, seed=5),
                            sine_cycles_test(elastic, noise=0.002, seed=6)])
     assert "beta" in res.unidentified()
+
+
+# --- limits: the frictionless and the Coulomb spring, and other physics ---------------------
+
+
+def _coulomb_band(spring: FancherLeafSpring, d: np.ndarray, p0: float) -> np.ndarray:
+    """The Coulomb limit of the Fancher model (beta -> 0), written out independently: on any
+    sample interval that moves, the load lands on the envelope of the direction of motion; a
+    hold keeps it."""
+    p = np.empty_like(d)
+    p[0] = p0
+    for i in range(1, d.size):
+        if d[i] > d[i - 1]:
+            p[i] = spring.k_upper * d[i] + spring.f_upper
+        elif d[i] < d[i - 1]:
+            p[i] = spring.k_lower * d[i] + spring.f_lower
+        else:
+            p[i] = p[i - 1]
+    return p
+
+
+def _with_load(tests: list[LeafSpringTest], loads: list[np.ndarray], noise: float,
+               seed: int) -> list[LeafSpringTest]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for t, p in zip(tests, loads, strict=True):
+        p = p + noise * np.sqrt(np.mean(p**2)) * rng.standard_normal(p.size)
+        out.append(LeafSpringTest(t.time, t.deflection, p, name=t.name))
+    return out
+
+
+def test_linear_spring_data_give_the_linear_limit_exactly(tmp_path) -> None:
+    lin = LinearSpring(7.5e5)
+    tests = [stepwise_test(lin), sine_cycles_test(lin, mean=0.04)]
+    res = fit_leaf_spring(tests)
+    assert res.success
+    assert res.model == LinearSpring(res.params["k_upper"])
+    assert res.params["k_upper"] == res.params["k_lower"] == pytest.approx(7.5e5, rel=1e-12)
+    assert res.params["f_upper"] == res.params["f_lower"] == 0.0
+    assert math.isnan(res.params["beta"])
+    assert "linear spring" in res.extra["limit"]
+    why = res.unidentified()
+    assert "frictionless spring" in why["band_low"] and "frictionless spring" in why["band_high"]
+    assert "no effect" in why["beta"]
+    assert res.extra["nfev"] == 0  # decided at the limit: the full model is never fitted
+    js = res.to_json()
+    assert js["identifiability"]["parameters"]["band_low"]["identifiable"] is False
+    assert js["params"]["beta"] is None and js["limit"] == res.extra["limit"]
+    assert spring_from_toml(res.to_toml(tmp_path / "lin.toml")) == res.model
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noisy_linear_spring_falls_back_with_the_true_rate(seed: int) -> None:
+    lin = LinearSpring(7.5e5)
+    tests = [stepwise_test(lin, noise=0.02, seed=seed),
+             sine_cycles_test(lin, mean=0.04, noise=0.02, seed=seed + 50)]
+    res = fit_leaf_spring(tests)
+    assert res.success and isinstance(res.model, LinearSpring)
+    assert abs(res.params["k_upper"] - 7.5e5) < 4.0 * res.stderr["k_upper"]
+    assert res.params["k_upper"] == pytest.approx(7.5e5, rel=0.01)
+
+
+def test_elastic_spring_with_an_offset_falls_back_to_one_envelope() -> None:
+    """Equal envelopes (no band) but a load offset at the free position: the frictionless
+    limit keeps the offset (one envelope P = k d + f) and hands over a Fancher element with
+    equal envelopes."""
+    k, f = 9.0e5, 4.0e3
+    elastic = FancherLeafSpring(k_upper=k, f_upper=f, k_lower=k, f_lower=f, beta=S.beta)
+    tests = [stepwise_test(elastic, noise=0.005, seed=5),
+             sine_cycles_test(elastic, noise=0.005, seed=6)]
+    res = fit_leaf_spring(tests)
+    assert res.success and "frictionless" in res.extra["limit"]
+    assert res.params["k_upper"] == res.params["k_lower"]
+    assert res.params["k_upper"] == pytest.approx(k, rel=0.01)
+    assert abs(res.params["f_upper"] - f) < 4.0 * res.stderr["f_upper"]
+    assert isinstance(res.model, FancherLeafSpring) and float(res.model.band(0.05)) == 0.0
+    assert res.identifiability.flags["f_mean"].identifiable
+
+
+def test_coulomb_band_gives_beta_at_its_limit(tmp_path) -> None:
+    step, sine = stepwise_test(S), sine_cycles_test(S)
+    tests = _with_load([step, sine], [_coulomb_band(S, t.deflection, float(t.force[0]))
+                                      for t in (step, sine)], 0.0, 0)
+    res = fit_leaf_spring(tests)
+    assert res.success and "Coulomb" in res.extra["limit"]
+    assert res.params["beta"] == 0.0
+    assert "Coulomb friction band" in res.unidentified()["beta"]
+    for k in ("k_upper", "f_upper", "k_lower", "f_lower"):
+        assert res.params[k] == pytest.approx(getattr(S, k), rel=1e-9), k
+    assert res.nrmse < 1e-9
+    # the element handed over (beta > 0, which it needs) cannot be told from the data
+    assert res.model is not None and 0.0 < res.model.beta < 1e-4 * np.ptp(step.deflection)
+    back = spring_from_toml(res.to_toml(tmp_path / "c.toml"))
+    assert back == res.model
+    # with noise: still the limit, the envelopes within their errors
+    noisy = _with_load([step, sine], [_coulomb_band(S, t.deflection, float(t.force[0]))
+                                      for t in (step, sine)], 0.02, 3)
+    res = fit_leaf_spring(noisy)
+    assert res.success and res.params["beta"] == 0.0
+    for k in ("k_upper", "f_upper", "k_lower", "f_lower"):
+        true = getattr(S, k)
+        assert abs(res.params[k] - true) < 4.0 * res.stderr[k], k
+        assert res.params[k] == pytest.approx(true, rel=0.05), k
+
+
+def test_multi_leaf_friction_truth_is_fitted_with_bounded_work() -> None:
+    """Other physics: Dahl interleaf friction whose slip force grows with the load. The fit
+    ends within its evaluation budget, reports its quality and the correlated residuals, and
+    finds the band wider at the heavy end of the range, as the truth's clamping force says."""
+    truth = MultiLeafFriction()
+    step, sine = stepwise_test(S, max_load=60e3), sine_cycles_test(S)
+    tests = _with_load([step, sine], [truth.load_history(t.deflection) for t in (step, sine)],
+                       0.01, 8)
+    res = fit_leaf_spring(tests)
+    assert res.success and res.extra["limit"] is None
+    assert res.extra["nfev"] < 100 * (5 + len(tests))
+    assert 0.0 < res.nrmse < 0.05 and all(np.isfinite([t["nrmse"] for t in res.tests]))
+    flags = res.identifiability.flags
+    assert flags["band_high"].value > flags["band_low"].value > 0.0
+    assert res.identifiability.kappa > 3.0  # model-form error shows as correlated residuals
+    assert any("model-form" in n for n in res.identifiability.notes)

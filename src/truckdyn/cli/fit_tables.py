@@ -10,8 +10,11 @@ from truckdyn.identify.result import FitResult
 
 def params_table(res: FitResult, title: str, value_header: str = "value (SI)") -> Table:
     """Parameters of a fit with their standard errors and, when the fit assessed them, whether
-    the data determine them (``no: <reason>``)."""
-    tab = Table(title=title)
+    the data determine them (``no: <reason>``). Flags of quantities of the fit's own
+    parametrisation that are not among the parameters (the band half-widths of a leaf-spring
+    fit) follow as rows of their own; a limit the fit fell back to is the table's caption."""
+    limit = res.extra.get("limit")
+    tab = Table(title=title, caption=f"limit model: {limit}" if limit else None)
     tab.add_column("parameter")
     tab.add_column(value_header, justify="right")
     tab.add_column("std. error", justify="right")
@@ -24,6 +27,10 @@ def params_table(res: FitResult, title: str, value_header: str = "value (SI)") -
             f = flags.get(k)
             row.append("" if f is None else "yes" if f.identifiable else f"no: {f.reason}")
         tab.add_row(*row)
+    for k, f in (flags or {}).items():
+        if k not in res.params:
+            tab.add_row(k, f"{f.value:.5g}", f"{f.stderr:.3g}",
+                        "yes" if f.identifiable else f"no: {f.reason}")
     return tab
 
 

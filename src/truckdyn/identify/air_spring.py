@@ -45,7 +45,13 @@ from scipy.optimize import least_squares
 
 from truckdyn.components.air_spring import AirSpring
 from truckdyn.errors import InputError
-from truckdyn.identify.identifiability import Limit, assess
+from truckdyn.identify.identifiability import (
+    Limit,
+    assess,
+    autocorrelation_factor,
+    chi2_quantile,
+    limit_test,
+)
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.air_spring import (
     AirSpringTest,
@@ -122,6 +128,16 @@ class _Problem:
         self.w_p = 1.0 / max(float(np.std(self.p_meas)), 1e-300) if use_pressure else 0.0
         self.bad = 1e3 * math.sqrt(self.f_meas.size + self.p_meas.size)
         self.dt_max = max(float(np.max(np.diff(t.time))) for t in tests)
+
+    def segments(self) -> list[slice]:
+        """Slices of the residual vector that are separate records (per test and channel)."""
+        sizes = [int(np.count_nonzero(m)) for m in self.masks]
+        out, at = [], 0
+        for _ in range(2 if self.use_pressure else 1):
+            for n in sizes:
+                out.append(slice(at, at + n))
+                at += n
+        return out
 
     def spring(self, theta: np.ndarray) -> AirSpring:
         kw: dict[str, Any] = dict(self.base)
@@ -294,15 +310,134 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
                 base[k] = v
         if "pressure" not in names and "pressure" not in base:
             base["pressure"] = start.ride_pressure
+    # 1. the simpler model first: the closed spring (no reservoir), the start of the others and
+    # the limit both ends of a reservoir connection reduce to (see the module docstring)
+    names0 = [k for k in names if k not in _CONNECTION]
+    base0 = {k: v for k, v in base.items() if k not in (*_CONNECTION, "pipe_length")}
+    simple = _fit(tests, names0, base0, use_pressure, skip, start, max_nfev)
+    chosen, limit, reason = simple, None, None
+    stages: dict[str, Any] = {"none": {"nfev": simple.nfev, "cost": simple.cost}}
+    if reservoir != "none":
+        full = _fit(tests, names, base, use_pressure, skip, start, max_nfev, simple)
+        stages[reservoir] = {"nfev": full.nfev, "cost": full.cost}
+        chosen = full
+        if full.ok:
+            # the closed spring under the weights of the full fit, then the likelihood ratio
+            again = _fit(tests, names0, base0, use_pressure, skip, None, max_nfev, simple,
+                         weights=(full.prob.w_f, full.prob.w_p), passes=1)
+            stages["none, refitted"] = {"nfev": again.nfev, "cost": again.cost}
+            k_extra = len(names) - len(names0)
+            kappa = autocorrelation_factor(full.res.fun, full.prob.segments())
+            if limit_test(full.cost, again.cost, full.m, len(names), kappa,
+                          chi2_quantile(k_extra)):
+                chosen, limit = again, "none"
+                fc = full.model.relaxation_rate() / (2.0 * math.pi) if full.model else math.nan
+                freqs = [t.frequency for t in tests if t.is_sine] or [math.nan]
+                reason = (AIR_CONNECTION_LIMITS["one_volume"] if fc > max(freqs)
+                          else AIR_CONNECTION_LIMITS["closed"])
+    # 2. the constant effective area (area_gradient = 0), by the likelihood ratio
+    grad_limit = False
+    if chosen.ok and "area_gradient" in chosen.names:
+        i = chosen.names.index("area_gradient")
+        if abs(chosen.theta[i]) < 3.0 * chosen.stderr[i]:
+            fixed_g = dict(chosen.base, area_gradient=0.0)
+            names_g = [k for k in chosen.names if k != "area_gradient"]
+            flat = _fit(tests, names_g, fixed_g, use_pressure, skip, None, max_nfev, chosen,
+                        weights=(chosen.prob.w_f, chosen.prob.w_p), passes=1)
+            kappa = autocorrelation_factor(chosen.res.fun, chosen.prob.segments())
+            stages["area_gradient = 0"] = {"nfev": flat.nfev, "cost": flat.cost}
+            if flat.ok and limit_test(chosen.cost, flat.cost, chosen.m, len(chosen.names),
+                                      kappa):
+                chosen, grad_limit = flat, True
+    return _result(chosen, tests, reservoir, limit, reason, grad_limit, stages)
+
+
+#: the connection's search band: relaxation frequencies from the lowest tested frequency over
+#: this factor to the highest times it (beyond, the tests see one of the closed-spring limits)
+CONNECTION_BAND = 10.0
+#: smallest reservoir searched, as a fraction of the bellows volume (the closed-spring limit)
+MIN_RESERVOIR = 0.02
+#: parameters of a reservoir connection (absent from the closed spring)
+_CONNECTION = ("reservoir_volume", "orifice_diameter", "pipe_diameter")
+#: the two ends of a connection, both the closed spring (in different volumes)
+AIR_CONNECTION_LIMITS = {
+    "closed": "no reservoir (a closed connection: no flow to a reservoir in the tested band)",
+    "one_volume": "one volume (the reservoir so freely connected that it acts with the bellows "
+                  "as a single volume in the tested band)",
+}
+
+
+class _Fit:
+    """One least-squares fit of a set of free parameters (two passes: channel weights)."""
+
+    def __init__(self, prob: _Problem, names: list[str], base: dict[str, float],
+                 theta: np.ndarray, res: Any, stderr: np.ndarray, jac: np.ndarray,
+                 nfev: int) -> None:
+        self.prob, self.names, self.base, self.theta, self.res = prob, names, base, theta, res
+        self.stderr, self.jac, self.nfev = stderr, jac, nfev
+        self.cost = float(res.fun @ res.fun)
+        self.m = int(res.fun.size)
+        self.ok = bool(res.status > 0 and np.all(np.isfinite(theta)))
+        self.model: AirSpring | None = None
+        try:
+            self.model = prob.spring(theta)
+        except InputError as exc:
+            self.ok = False
+            self.error = str(exc)
+
+    def values(self) -> dict[str, float]:
+        return dict(zip(self.names, map(float, self.theta), strict=True))
+
+
+def _connection_bounds(prob: _Problem, names: list[str], theta: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Search bounds of the connection diameter(s), from the data: the diameters whose
+    small-signal relaxation frequency lies within a wide band around the tested frequencies
+    (outside it the connection has no effect the tests can see: the closed-spring limits)."""
+    lo = np.full(len(names), -np.inf)
+    hi = np.full(len(names), np.inf)
+    idx = [names.index(k) for k in ("orifice_diameter", "pipe_diameter") if k in names]
+    if not idx:
+        return lo, hi
+    freqs = [t.frequency for t in prob.tests if t.is_sine] or [1.0]
+    f_lo, f_hi = min(freqs) / CONNECTION_BAND, max(freqs) * CONNECTION_BAND
+    ok = []
+    grid = np.geomspace(2.0e-4, 0.2, 41)
+    for d in grid:
+        th = theta.copy()
+        th[idx] = d
+        try:
+            fc = prob.spring(th).relaxation_rate() / (2.0 * math.pi)
+        except InputError:
+            continue
+        if f_lo <= fc <= f_hi:
+            ok.append(d)
+    if ok:
+        lo[idx], hi[idx] = math.log(min(ok)), math.log(max(ok))
+    else:
+        lo[idx], hi[idx] = math.log(grid[0]), math.log(grid[-1])
+    return lo, hi
+
+
+def _fit(tests: list[AirSpringTest], names: list[str], base: dict[str, float],
+         use_pressure: bool, skip: float, start: AirSpring | None, max_nfev: int | None,
+         prev: _Fit | None = None, weights: tuple[float, float] | None = None,
+         passes: int = 2) -> _Fit:
+    """Fit ``names`` (the others held at ``base``), starting from ``prev``'s values where it
+    has them and from the data (or ``start``) elsewhere."""
     prob = _Problem(tests, names, base, use_pressure, skip)
     if prob.f_meas.size < len(names) + 2:
         raise InputError(f"fit_air_spring: {prob.f_meas.size} samples are too few for "
                          f"{len(names)} parameters")
     th0 = _start(tests, names, base, use_pressure, start)
+    if prev is not None:
+        pv = prev.values()
+        th0.update({k: pv[k] for k in names if k in pv})
+        if "reservoir_volume" in names and "volume" in pv and "reservoir_volume" not in pv:
+            # the closed spring's volume lies between the bellows' and the total one
+            th0["reservoir_volume"] = max(th0["reservoir_volume"], 0.2 * pv["volume"])
     theta0 = np.array([th0[k] for k in names])
     theta0 = _scan_connection(prob, names, theta0)
-    start_vals = dict(zip(names, map(float, theta0), strict=True))
-
     logs = np.array([k in _LOG for k in names])
     scale = np.ones(len(names))
     if "area_gradient" in names:
@@ -316,47 +451,68 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
     def u_of(theta: np.ndarray) -> np.ndarray:
         return np.where(logs, np.log(np.where(logs, theta, 1.0)), theta / scale)
 
-    lo = np.full(len(names), -np.inf)
-    hi = np.full(len(names), np.inf)
+    lo, hi = _connection_bounds(prob, names, theta0)
     if "polytropic_index" in names:
         i = names.index("polytropic_index")
         lo[i], hi[i] = 1.0, 1.4
+    if "reservoir_volume" in names:  # smaller reservoirs change no stiffness the tests can see
+        v = th0.get("volume", base.get("volume", 0.02))
+        lo[names.index("reservoir_volume")] = math.log(MIN_RESERVOIR * v)
     u0 = np.clip(u_of(theta0), lo, hi)
     nfev = max_nfev if max_nfev is not None else 60 * len(names)
 
-    def run(u_start: np.ndarray):
+    def run(u_start: np.ndarray) -> Any:
         return least_squares(lambda u: prob.residual(theta_of(u)), u_start, bounds=(lo, hi),
                              method="trf", x_scale="jac", max_nfev=nfev, xtol=1e-10,
                              ftol=1e-12, gtol=1e-10, diff_step=1e-6)
 
+    if weights is not None:
+        prob.w_f, prob.w_p = weights
     res = run(u0)
-    # second pass: weight each channel by the RMS of its residuals (its noise level)
-    nf = prob.f_meas.size
-    r = res.fun
-    rms_f = float(np.sqrt(np.mean(r[:nf] ** 2))) / prob.w_f
-    if rms_f > 0.0:
-        prob.w_f = 1.0 / rms_f
-    if use_pressure:
-        rms_p = float(np.sqrt(np.mean(r[nf:] ** 2))) / prob.w_p
-        if rms_p > 0.0:
-            prob.w_p = 1.0 / rms_p
-    res = run(res.x)
+    total = int(res.nfev)
+    if passes > 1:
+        # second pass: weight each channel by the RMS of its residuals (its noise level)
+        nf = prob.f_meas.size
+        r = res.fun
+        rms_f = float(np.sqrt(np.mean(r[:nf] ** 2))) / prob.w_f
+        if rms_f > 0.0:
+            prob.w_f = 1.0 / rms_f
+        if use_pressure:
+            rms_p = float(np.sqrt(np.mean(r[nf:] ** 2))) / prob.w_p
+            if rms_p > 0.0:
+                prob.w_p = 1.0 / rms_p
+        res = run(res.x)
+        total += int(res.nfev)
     theta = theta_of(res.x)
-    ok = bool(res.status > 0 and np.all(np.isfinite(theta)))
+    # standard errors in the physical parameters: d r / d theta = d r / d u * d u / d theta
+    dudth = np.where(logs, 1.0 / theta, 1.0 / scale)
+    jac = res.jac * dudth[None, :]
+    with np.errstate(invalid="ignore"):  # (an unbounded direction: inf, reported as such)
+        se = stderr_from_jacobian(jac, res.fun, len(names))
+    fit = _Fit(prob, names, base, theta, res, se, jac, total)
+    fit.start = dict(zip(names, map(float, theta0), strict=True))  # type: ignore[attr-defined]
+    fit.at_bound = [k for i, k in enumerate(names)  # type: ignore[attr-defined]
+                    if k in ("orifice_diameter", "pipe_diameter")
+                    and min(abs(res.x[i] - lo[i]), abs(res.x[i] - hi[i])) < 1e-6]
+    return fit
+
+
+def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | None,
+            reason: str | None, grad_limit: bool, stages: dict[str, Any]) -> FitResult:
+    """The :class:`FitResult` of the chosen fit (``limit``: ``"none"`` when a reservoir fit
+    fell back to the closed spring, for ``reason``; ``grad_limit``: area_gradient = 0)."""
+    prob, names, base, theta, res = fit.prob, fit.names, fit.base, fit.theta, fit.res
+    use_pressure = prob.use_pressure
+    ok = fit.ok
     message = str(res.message) if ok else (
         f"fit of the air spring did not converge in {res.nfev} model evaluations"
         if res.status == 0 else f"fit of the air spring failed: {res.message}")
-    # standard errors in the physical parameters: d r / d theta = d r / d u * d u / d theta
-    dudth = np.where(logs, 1.0 / theta, 1.0 / scale)
-    se = stderr_from_jacobian(res.jac * dudth[None, :], res.fun, len(names))
-    model: AirSpring | None = None
-    try:
-        model = prob.spring(theta)
-    except InputError as exc:
-        ok, message = False, f"fitted parameters are not a valid air spring: {exc}"
+    model = fit.model
+    if model is None:
+        message = f"fitted parameters are not a valid air spring: {getattr(fit, 'error', '')}"
     params = model.params() if model is not None else {
         **base, **dict(zip(names, map(float, theta), strict=True))}
-    stderr = dict(zip(names, map(float, se), strict=True))
+    stderr = dict(zip(names, map(float, fit.stderr), strict=True))
     fs, ps = prob.predict(theta) if model is not None else ([], [])
     per_test = []
     for i, t in enumerate(tests):
@@ -377,10 +533,28 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
         if ok and not stderr[k] < abs(params[k]) and k != "area_gradient":
             warnings.append(f"{k} is not determined by the data (standard error "
                             f"{stderr[k]:.3g} >= |value|)")
-    extra: dict[str, Any] = {"fitted": names, "fixed": sorted(base), "start": start_vals,
-                             "reservoir": reservoir, "channels": ["force"] + (
-                                 ["pressure"] if use_pressure else []),
+    fitted = list(names)
+    limits = dict(AIR_LIMITS)
+    fixed_at_limit = []
+    if grad_limit:
+        fixed_at_limit.append("area_gradient")
+        fitted.append("area_gradient")
+        stderr["area_gradient"] = 0.0
+    requested = free_parameters(reservoir, {})
+    if limit == "none":
+        for k in _CONNECTION:
+            if k in requested and k not in base:
+                limits[k] = Limit(0.0, str(reason))
+                fixed_at_limit.append(k)
+                fitted.append(k)
+                stderr[k] = 0.0
+    extra: dict[str, Any] = {"fitted": fitted, "fixed": sorted(k for k in base
+                                                               if k not in fitted),
+                             "start": getattr(fit, "start", None), "reservoir": "none" if limit == "none"
+                             else reservoir, "requested_reservoir": reservoir,
+                             "channels": ["force"] + (["pressure"] if use_pressure else []),
                              "n_samples": int(prob.f_meas.size), "nfev": int(res.nfev),
+                             "stages": stages, "limit": None,
                              "frame": "displacement = extension from ride height, force "
                                       "tension positive, pressure gauge"}
     if model is not None and model.has_reservoir:
@@ -391,7 +565,21 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
             warnings.append(f"the reservoir's relaxation frequency {fc:.3g} Hz lies outside the "
                             f"tested {min(freqs):g}-{max(freqs):g} Hz: the connection is poorly "
                             "determined")
-    ident = assess(res.jac * dudth[None, :], res.fun, names, theta, limits=AIR_LIMITS)
+    at_bound = list(getattr(fit, "at_bound", []))
+    ident = assess(fit.jac, res.fun, names, theta, limits=limits, at_bound=at_bound,
+                   fixed_at_limit=fixed_at_limit)
+    notes = []
+    if limit == "none":
+        notes.append(f"reservoir '{reservoir}' not needed: data consistent with {reason}; the "
+                     "fit falls back to the closed spring (no reservoir)")
+    if grad_limit:
+        notes.append("data consistent with a constant effective area: area_gradient = 0")
+    if notes:
+        extra["limit"] = "; ".join(notes)
+        warnings += notes
+    for k in at_bound:
+        warnings.append(f"{k} is at its search bound ({params[k]:.4g} m): the connection is "
+                        "not determined by these data")
     return FitResult(model_name="air", params=params, stderr=stderr, nrmse=total,
                      tests=per_test, model=model, success=ok, message=message,
                      warnings=warnings, extra=extra, identifiability=ident)

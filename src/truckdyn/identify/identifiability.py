@@ -259,8 +259,17 @@ def limit_test(cost_full: float, cost_limit: float, n_samples: int, n_params: in
     return bool(delta <= quantile * s2 + 1e-12 * max(cost_full, 1e-300))
 
 
-def score_test(jac: np.ndarray, residual: np.ndarray, column: int, n_samples: int | None = None,
-               kappa: float = 1.0, quantile: float = CHI2_1_99) -> tuple[bool, float]:
+def chi2_quantile(dof: int, level: float = 0.99) -> float:
+    """``chi^2`` quantile with ``dof`` degrees of freedom (the threshold of a joint limit test
+    of ``dof`` parameters; ``chi2_quantile(1) == CHI2_1_99``)."""
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(level, max(int(dof), 1)))
+
+
+def score_test(jac: np.ndarray, residual: np.ndarray, column: int | Sequence[int],
+               n_samples: int | None = None, kappa: float = 1.0,
+               quantile: float = CHI2_1_99) -> tuple[bool, float]:
     """Score (Lagrange-multiplier) test of a one-sided limit at the fit of the limit model.
 
     ``jac``: Jacobian of the residuals at the limit model's optimum, the free parameters of the
@@ -271,21 +280,27 @@ def score_test(jac: np.ndarray, residual: np.ndarray, column: int, n_samples: in
     :func:`limit_test`; e.g. Seber & Wild, *Nonlinear Regression*, Wiley 1989, sec. 5.9). When
     the cost rises towards the feasible side (``J_col^T r >= 0``) the limit is a constrained
     minimum and the test accepts it at once. Returns ``(limit accepted, statistic)``.
+
+    A joint limit of several parameters (``column`` a sequence, e.g. both half-widths of a
+    hysteresis band at 0) is tested the same way with ``quantile`` the ``chi^2`` quantile of
+    that many degrees of freedom (:func:`chi2_quantile`); the shortcut then needs the cost to
+    rise towards the feasible side of every one of them.
     """
     jac = np.asarray(jac, dtype=float)
     r = np.asarray(residual, dtype=float)
     m, n = jac.shape
+    cols = [column] if isinstance(column, int | np.integer) else list(column)
     m = r.size if n_samples is None else n_samples
-    if float(jac[:, column] @ r) >= 0.0:
+    if all(float(jac[:, c] @ r) >= 0.0 for c in cols):
         return True, 0.0
     norms = np.linalg.norm(jac, axis=0)
     js = jac / np.where(norms > 0.0, norms, 1.0)
     coef, *_ = np.linalg.lstsq(js, r, rcond=1e-12)
     proj = js @ coef
-    s2 = kappa * float(r @ r) / max(m - n + 1, 1)
+    s2 = kappa * float(r @ r) / max(m - n + len(cols), 1)
     stat = float(proj @ proj) / s2 if s2 > 0.0 else math.inf
     return bool(stat <= quantile), stat
 
 
 __all__ = ["CHI2_1_99", "Identifiability", "Limit", "ParameterFlag", "assess",
-           "autocorrelation_factor", "covariance", "limit_test", "score_test"]
+           "autocorrelation_factor", "chi2_quantile", "covariance", "limit_test", "score_test"]

@@ -42,21 +42,33 @@ import itertools
 import math
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
 from scipy.optimize import least_squares
 
 from truckdyn import _jitcache
+from truckdyn.components.base import pack
 from truckdyn.components.springs import (
     FancherLeafSpring,
     LinearSpring,
+    Spring,
     fancher_path,
     fancher_path_jac,
     fancher_row,
 )
 from truckdyn.errors import InputError
-from truckdyn.identify.identifiability import Limit, assess
+from truckdyn.identify.identifiability import (
+    CHI2_1_99,
+    Limit,
+    ParameterFlag,
+    assess,
+    autocorrelation_factor,
+    chi2_quantile,
+    limit_test,
+    score_test,
+)
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.leaf_spring import LeafSpringTest
 
@@ -68,9 +80,21 @@ LEAF_SPRING_FIT_MODELS = ("fancher", "linear")
 TestData = LeafSpringTest | str | os.PathLike[str]
 
 
-#: Limit of the Fancher parameters: ``beta -> 0`` switches between the envelopes at once
-FANCHER_LIMITS = {"beta": Limit(0.0, "a Coulomb friction band (beta -> 0: the load switches "
-                                     "between the envelopes at once)")}
+#: The fit parametrisation (see the module docstring): mean envelope, band half-widths at the
+#: ends of the tested range, transition length
+FIT_PARAMS = ("k_mean", "f_mean", "band_low", "band_high", "beta")
+
+#: Limits of the fit parametrisation: finite points at which the Fancher model is simpler
+FANCHER_LIMITS = {
+    "beta": Limit(0.0, "a Coulomb friction band (beta -> 0: the load switches between the "
+                       "envelopes at once)"),
+    "band_low": Limit(0.0, "envelopes that meet at the low end of the tested range"),
+    "band_high": Limit(0.0, "envelopes that meet at the high end of the tested range"),
+}
+#: The joint limit band_low = band_high = 0: one envelope, no loss
+FRICTIONLESS = Limit(0.0, "a frictionless spring (no hysteresis band)", implies=("beta",))
+#: f_mean = 0 at the frictionless limit: the linear spring P = k d
+NO_OFFSET = Limit(0.0, "a spring unloaded at its free position (no offset)")
 
 
 def _as_tests(data: TestData | Sequence[TestData]) -> list[LeafSpringTest]:
@@ -196,8 +220,18 @@ def _envelope_start(d: np.ndarray, p: np.ndarray, direction: np.ndarray, travel:
 
 
 # --------------------------------------------------------------------------- the Fancher fit
+def _row(theta: np.ndarray, beta_floor: float) -> np.ndarray:
+    """Packed Fancher row of ``theta[:5]``; ``beta <= beta_floor`` is the Coulomb band itself
+    (``1/beta = inf``: every step lands on the envelope, ``exp(-|dx|/beta) = 0``; the beta slot
+    only scales a sensitivity that is then exactly zero)."""
+    if theta[4] <= beta_floor:
+        return pack([theta[0], theta[1], theta[2], theta[3], math.inf, 1.0])
+    return fancher_row(*theta[:5])
+
+
 class _FancherProblem:
-    """Residuals and exact Jacobian of the Fancher fit over several tests."""
+    """Residuals and exact Jacobian of the Fancher fit over several tests (physical parameters
+    ``k_upper, f_upper, k_lower, f_lower, beta`` and one initial load per test)."""
 
     def __init__(self, tests: list[LeafSpringTest]) -> None:
         self.x = [-t.deflection for t in tests]
@@ -207,23 +241,27 @@ class _FancherProblem:
         self.out = [np.empty(n) for n in self.n]
         self.jac_buf = [np.empty((n, 6)) for n in self.n]
         self.total = int(sum(self.n))
+        span = max(float(np.ptp(np.concatenate(self.x))), 1e-300)
+        self.beta_floor = 1e-12 * span
+        self.nfev = 0
 
     def model(self, theta: np.ndarray) -> list[np.ndarray]:
-        row = fancher_row(*theta[:5])
+        row = _row(theta, self.beta_floor)
         preds = []
         for i in range(self.m):
-            fancher_path_jac(row, self.x[i], -theta[5 + i], self.out[i], self.jac_buf[i])
+            fancher_path(row, self.x[i], -theta[5 + i], self.out[i])
             preds.append(-self.out[i].copy())
         return preds
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
-        row = fancher_row(*theta[:5])
+        self.nfev += 1
+        row = _row(theta, self.beta_floor)
         for i in range(self.m):
             fancher_path(row, self.x[i], -theta[5 + i], self.out[i])
         return np.concatenate([-o - pp for o, pp in zip(self.out, self.p, strict=True)])
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        row = fancher_row(*theta[:5])
+        row = _row(theta, self.beta_floor)
         jac = np.zeros((self.total, 5 + self.m))
         at = 0
         for i in range(self.m):
@@ -240,6 +278,231 @@ class _FancherProblem:
         return float(r @ r)
 
 
+class _Band:
+    """The fit parametrisation ``(k_mean, f_mean, band_low, band_high)`` of the envelopes.
+
+    ``k_mean, f_mean``: the mean envelope ``(P_u + P_l)/2 = k_mean d + f_mean``; ``band_low``,
+    ``band_high``: the band half-widths ``(P_u - P_l)/2`` at the ends ``d_lo, d_hi`` of the
+    tested compression range. The map to ``(k_upper, f_upper, k_lower, f_lower)`` is linear
+    (``M``), so the exact Jacobian is ``J_phys M``.
+    """
+
+    def __init__(self, d_lo: float, d_hi: float) -> None:
+        self.d_lo, self.d_hi = d_lo, d_hi
+        w = d_hi - d_lo
+        c = d_lo / w
+        self.M = np.array([[1.0, 0.0, -1.0 / w, 1.0 / w],        # k_upper
+                           [0.0, 1.0, 1.0 + c, -c],              # f_upper
+                           [1.0, 0.0, 1.0 / w, -1.0 / w],        # k_lower
+                           [0.0, 1.0, -(1.0 + c), c]])           # f_lower
+        self.M_inv = np.linalg.inv(self.M)
+
+    def physical(self, u: np.ndarray) -> np.ndarray:
+        th = u.copy()
+        th[:4] = self.M @ u[:4]
+        return th
+
+    def fit_params(self, theta: np.ndarray) -> np.ndarray:
+        u = theta.copy()
+        u[:4] = self.M_inv @ theta[:4]
+        return u
+
+    def jacobian(self, jac_phys: np.ndarray) -> np.ndarray:
+        j = jac_phys.copy()
+        j[:, :4] = jac_phys[:, :4] @ self.M
+        return j
+
+
+def _solve(prob: _FancherProblem, band: _Band, u0: np.ndarray, free: np.ndarray,
+           lo: np.ndarray, hi: np.ndarray, scale: np.ndarray, max_nfev: int) -> Any:
+    """Bounded least squares (trust-region reflective, exact Jacobian) over ``u[free]``."""
+    u_fix = u0.copy()
+
+    def full(v: np.ndarray) -> np.ndarray:
+        u = u_fix.copy()
+        u[free] = v
+        return u
+
+    def fun(v: np.ndarray) -> np.ndarray:
+        return prob.residual(band.physical(full(v)))
+
+    def jac(v: np.ndarray) -> np.ndarray:
+        return band.jacobian(prob.jacobian(band.physical(full(v))))[:, free]
+
+    v0 = np.clip(u0[free], lo[free], hi[free])
+    sol = least_squares(fun, v0, jac=jac, bounds=(lo[free], hi[free]), method="trf",
+                        x_scale=scale[free], max_nfev=max_nfev, xtol=1e-12, ftol=1e-12,
+                        gtol=1e-10)
+    sol.u = full(sol.x)
+    return sol
+
+
+def _affine(d: np.ndarray, p: np.ndarray, origin: bool) -> tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray]:
+    """The frictionless limit: ``P = k d + f`` (or ``k d`` with ``origin``) by least squares.
+    Returns ``(coefficients, residual, jacobian)`` (residual = model - data)."""
+    x = d[:, None] if origin else np.column_stack([d, np.ones_like(d)])
+    coef, *_ = np.linalg.lstsq(x, p, rcond=None)
+    return coef, x @ coef - p, x
+
+
+def _segments(tests: list[LeafSpringTest]) -> list[slice]:
+    sizes = np.cumsum([0] + [len(t) for t in tests])
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(sizes)]
+
+
+def _with_fancher_flags(ident: Any, params: dict[str, float], stderr: dict[str, float],
+                        limit_reasons: dict[str, str]) -> None:
+    """Add flags for the four envelope parameters (reported) to the flags of the fit
+    parametrisation (tested): standard errors from the fit, ``limit_reasons`` for those the
+    fit set at a limit; the fit's own quantities follow."""
+    flags: dict[str, ParameterFlag] = {}
+    for k in FANCHER_PARAMS:
+        if k == "beta":
+            flags[k] = ident.flags[k]
+            continue
+        f = ParameterFlag(k, params[k], stderr[k])
+        if k in limit_reasons:
+            f.identifiable, f.reason, f.at_limit = False, limit_reasons[k], True
+        elif not math.isfinite(f.stderr):
+            f.identifiable, f.reason = False, "not determined by the data (unbounded " \
+                                              "standard error)"
+        elif k.startswith("k_") and not f.stderr < abs(f.value):
+            f.identifiable, f.reason = False, "not determined by the data (standard error " \
+                                              "exceeds the value)"
+        flags[k] = f
+    flags.update({k: f for k, f in ident.flags.items() if k not in flags})
+    ident.flags = flags
+
+
+def _frictionless_result(tests: list[LeafSpringTest], labels: list[str], how: str,
+                         warnings: list[str], nfev: int) -> FitResult:
+    """The frictionless limit of the Fancher model: one envelope, no band (``beta`` has no
+    effect); with no offset either (a test ``f = 0``) the :class:`LinearSpring`."""
+    d = np.concatenate([t.deflection for t in tests])
+    p = np.concatenate([t.force for t in tests])
+    segs = _segments(tests)
+    coef, r, x = _affine(d, p, origin=False)
+    coef0, r0, x0 = _affine(d, p, origin=True)
+    kappa = autocorrelation_factor(r, segs)
+    cost, cost0 = float(r @ r), float(r0 @ r0)
+    exact = float(np.sqrt(np.mean(r0**2))) <= 1e-9 * float(np.ptp(p))
+    origin = exact or limit_test(cost, cost0, d.size, 2, kappa)
+    fixed = ["band_low", "band_high"]
+    limits = {"band_low": FRICTIONLESS, "band_high": FRICTIONLESS, "f_mean": NO_OFFSET}
+    if origin:
+        k, f = float(coef0[0]), 0.0
+        ident = assess(x0, r0, ["k_mean"], [k], segments=segs, limits=limits,
+                       fixed_at_limit=[*fixed, "f_mean"])
+        model: Spring | None = None
+        try:
+            model = LinearSpring(k)
+        except InputError:
+            pass
+        limit = "linear spring (frictionless: no hysteresis band, unloaded at the free position)"
+        pred = k * d
+    else:
+        k, f = float(coef[0]), float(coef[1])
+        ident = assess(x, r, ["k_mean", "f_mean"], [k, f], segments=segs, limits=limits,
+                       fixed_at_limit=fixed)
+        model = None
+        try:  # one envelope: beta has no effect (any positive value gives the same spring)
+            model = FancherLeafSpring(k, f, k, f, float(np.ptp(d)))
+        except InputError:
+            pass
+        limit = "frictionless spring (one envelope P = k d + f, no hysteresis band)"
+        pred = k * d + f
+    fl = ident.flags.get("f_mean")  # an offset may well be near zero
+    if fl is not None and fl.reason is not None and fl.reason.startswith(
+            "not determined by the data (standard error exceeds"):
+        fl.identifiable, fl.reason = True, None
+    ident.flags["beta"] = ParameterFlag("beta", math.nan, math.inf, False,
+                                        "has no effect on a frictionless spring")
+    ident.flags = {k: ident.flags[k] for k in FIT_PARAMS if k in ident.flags}
+    se_k = ident.flags["k_mean"].stderr
+    se_f = ident.flags["f_mean"].stderr if not origin else 0.0
+    params = {"k_upper": k, "f_upper": f, "k_lower": k, "f_lower": f, "beta": math.nan}
+    stderr = {"k_upper": se_k, "f_upper": se_f, "k_lower": se_k, "f_lower": se_f,
+              "beta": math.inf}
+    same = f"data consistent with {FRICTIONLESS.description}: equal to the upper envelope"
+    reasons = {"k_lower": same, "f_lower": same}
+    if origin:
+        reasons["f_upper"] = f"data consistent with {NO_OFFSET.description}: fitted at the limit"
+    _with_fancher_flags(ident, params, stderr, reasons)
+    at = 0
+    per_test = []
+    for i, t in enumerate(tests):
+        pm = pred[at:at + len(t)]
+        at += len(t)
+        per_test.append({"name": labels[i], "n": len(t), "nrmse": nrmse(t.force, pm),
+                         "initial_load": float(pm[0]), "initial_load_stderr": 0.0})
+    ok = model is not None
+    warnings = [*warnings, f"no hysteresis: data consistent with a frictionless spring ({how}); "
+                f"the fit falls back to the limit model, a {limit}"]
+    return FitResult(
+        model_name="fancher", params=params, stderr=stderr, nrmse=nrmse(p, pred),
+        tests=per_test, model=model, success=ok,
+        message=f"frictionless limit ({how})" if ok else
+        f"the frictionless limit has a non-positive stiffness ({k:g} N/m)",
+        warnings=warnings, identifiability=ident,
+        extra={"n_samples": int(d.size), "nfev": int(nfev), "limit": limit,
+               "element": model.to_dict() if model is not None else None,
+               "frame": "compression positive (deflection = compression, force = load)"})
+
+
+def _score_frictionless(prob: _FancherProblem, band: _Band, tests: list[LeafSpringTest],
+                        span: float) -> tuple[bool, float]:
+    """Score test of the frictionless limit (both band half-widths 0) at the fit of the limit
+    model, for a scan of ``beta`` (it has no effect at the limit, so it is a nuisance parameter
+    only the alternative knows: the limit is accepted when the test accepts it for every beta
+    of the scan, the conservative choice, Davies 1987). White residuals are assumed (the null
+    hypothesis: a frictionless spring and independent noise); a wrong form of the limit model
+    then rejects it, and the full fit and its likelihood-ratio tests decide."""
+    d = np.concatenate([t.deflection for t in tests])
+    p = np.concatenate([t.force for t in tests])
+    coef, r, _ = _affine(d, p, origin=False)
+    k, f = float(coef[0]), float(coef[1])
+    if float(np.sqrt(np.mean(r**2))) <= 1e-9 * float(np.ptp(p)):
+        return True, 0.0  # the limit model fits to round-off: nothing left to explain
+    worst = 0.0
+    cols = [0, 1, 2, 3]  # k_mean, f_mean and the two band half-widths
+    quantile = chi2_quantile(2)
+    for beta in np.geomspace(1e-3 * span, span, 9):
+        th = np.array([k, f, k, f, beta, *(k * t.deflection[0] + f for t in tests)])
+        j = band.jacobian(prob.jacobian(th))[:, cols]
+        ok, stat = score_test(j, r, [2, 3], kappa=1.0, quantile=quantile)
+        worst = max(worst, stat)
+        if not ok:
+            return False, stat
+    return True, worst
+
+
+def _coulomb_beta(prob: _FancherProblem, theta: np.ndarray, cost0: float, s2: float,
+                  span: float) -> float:
+    """Largest ``beta`` (m) the data cannot tell from the abrupt switch (the other parameters
+    held at the Coulomb fit): the cost may rise by the ``chi^2_1`` 99 % quantile of the
+    residual variance. Bisection on ``log beta``; a conservative (small) value."""
+    target = cost0 + CHI2_1_99 * s2
+    lo, hi = prob.beta_floor, span
+    th = theta.copy()
+
+    def cost(b: float) -> float:
+        th[4] = b
+        return prob.sse(th)
+
+    if cost(hi) <= target:
+        return hi
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if cost(mid) <= target:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.01:
+            break
+    return max(lo, 1e-9 * span)
+
+
 def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult:
     labels = [_label(t, i) for i, t in enumerate(tests)]
     all_d = np.concatenate([t.deflection for t in tests])
@@ -253,7 +516,7 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
     if all_d.size < 5 + len(tests) + 2:
         raise InputError(f"{labels[0]}: {all_d.size} samples are too few for the Fancher model "
                          f"(5 parameters and {len(tests)} initial load(s))")
-    up, lo = [], []
+    up, lo_env = [], []
     for t in tests:
         direction, travel, run_len = _branches(t.deflection)
         u = _envelope_start(t.deflection, t.force, direction, travel, run_len, 1.0)
@@ -261,87 +524,14 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
         if u is not None:
             up.append((u, np.count_nonzero(direction > 0)))
         if low is not None:
-            lo.append((low, np.count_nonzero(direction < 0)))
+            lo_env.append((low, np.count_nonzero(direction < 0)))
     where = ", ".join(labels)
     if not up:
         raise InputError(f"{where}: no loading branch (deflection never increases); the Fancher "
                          "model needs loading and unloading")
-    if not lo:
+    if not lo_env:
         raise InputError(f"{where}: no unloading branch (deflection never decreases); the "
                          "Fancher model needs loading and unloading")
-    # weighted mean of the per-test envelope lines
-    ku, fu = np.average([u for u, _ in up], axis=0, weights=[w for _, w in up])
-    kl, fl = np.average([low for low, _ in lo], axis=0, weights=[w for _, w in lo])
-    k_secant = abs(float(np.polyfit(all_d, all_p, 1)[0])) or prange / span
-    ku = ku if ku > 0.0 else k_secant
-    kl = kl if kl > 0.0 else k_secant
-    prob = _FancherProblem(tests)
-    p0s = [float(t.force[0]) for t in tests]
-    betas = np.geomspace(1e-4 * span, 0.5 * span, 25)
-    costs = [prob.sse(np.array([ku, fu, kl, fl, b, *p0s])) for b in betas]
-    beta0 = float(betas[int(np.argmin(costs))])
-    theta0 = np.array([ku, fu, kl, fl, beta0, *p0s])
-    start = dict(zip(FANCHER_PARAMS, map(float, theta0[:5]), strict=True))
-
-    # k_upper, k_lower and beta are positive: the optimiser works on their logarithms, which
-    # keeps them so without bounds and lets MINPACK's Levenberg-Marquardt (QR based, fast on a
-    # tall Jacobian) do the work
-    logs = np.array([0, 2, 4])
-
-    def theta_of(u: np.ndarray) -> np.ndarray:
-        th = u.copy()
-        th[logs] = np.exp(u[logs])
-        return th
-
-    def fun(u: np.ndarray) -> np.ndarray:
-        return prob.residual(theta_of(u))
-
-    def jac(u: np.ndarray) -> np.ndarray:
-        th = theta_of(u)
-        j = prob.jacobian(th)
-        j[:, logs] *= th[logs]
-        return j
-
-    u0 = theta0.copy()
-    u0[logs] = np.log(theta0[logs])
-    scale = np.array([1.0, prange, 1.0, prange, 1.0] + [prange] * len(tests))
-    nfev = max_nfev if max_nfev is not None else 100 * theta0.size
-    res = least_squares(fun, u0, jac=jac, method="lm", x_scale=scale, max_nfev=nfev,
-                        xtol=1e-12, ftol=1e-12, gtol=1e-10)
-    theta = theta_of(res.x)
-    ok = bool(res.status > 0 and np.all(np.isfinite(theta)) and np.all(np.isfinite(res.fun)))
-    if res.status == 0:
-        message = (f"fit of the fancher model to {where} did not converge in {res.nfev} "
-                   "model evaluations")
-    elif not ok:
-        message = f"fit of the fancher model to {where} failed: {res.message}"
-    else:
-        message = str(res.message)
-    # standard errors in the physical parameters; J^T J = R^T R, so the small triangular factor
-    # of a QR gives them cheaply
-    jac_full = prob.jacobian(theta)
-    jac_r = np.linalg.qr(jac_full, mode="r")
-    se = stderr_from_jacobian(jac_r, res.fun, theta.size)
-    sizes = np.cumsum([0] + [len(t) for t in tests])
-    ident = assess(jac_full, res.fun, [*FANCHER_PARAMS, *(f"initial_load[{i}]" for i in
-                                                          range(len(tests)))],
-                   theta, limits=FANCHER_LIMITS,
-                   segments=[slice(int(a), int(b)) for a, b in itertools.pairwise(sizes)])
-    for i in range(len(tests)):  # nuisance parameters: reported per test, not flagged
-        ident.flags.pop(f"initial_load[{i}]")
-    for k in ("f_upper", "f_lower"):  # an offset may well be near zero
-        f = ident.flags[k]
-        if f.reason is not None and f.reason.startswith("not determined by the data (standard "
-                                                        "error exceeds"):
-            f.identifiable, f.reason = True, None
-    params = dict(zip(FANCHER_PARAMS, map(float, theta[:5]), strict=True))
-    stderr = dict(zip(FANCHER_PARAMS, map(float, se[:5]), strict=True))
-    preds = prob.model(theta)
-    per_test = []
-    for i, (t, pm) in enumerate(zip(tests, preds, strict=True)):
-        per_test.append({"name": labels[i], "n": len(t), "nrmse": nrmse(t.force, pm),
-                         "initial_load": float(theta[5 + i]),
-                         "initial_load_stderr": float(se[5 + i])})
     warnings: list[str] = []
     for lab, t in zip(labels, tests, strict=True):
         frac = _small_reversal_fraction(t.deflection)
@@ -349,20 +539,137 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
             warnings.append(f"{lab}: {frac:.0%} of the samples are on reversals smaller than "
                             "1 % of the range (deflection noise?); each acts as a small "
                             "friction loop: fit with deadband='auto' (CLI --deadband auto)")
-    if ok and not 1e-4 * span <= params["beta"] <= 10.0 * span:
+    prob = _FancherProblem(tests)
+    band = _Band(float(np.min(all_d)), float(np.max(all_d)))
+    nt = len(tests)
+    # 1. the frictionless limit (closed form) and the score test there
+    frictionless, score = _score_frictionless(prob, band, tests, span)
+    if frictionless:
+        return _frictionless_result(tests, labels, f"score statistic {score:.3g} <= "
+                                    f"{chi2_quantile(2):.3g}", warnings, prob.nfev)
+    # 2. starting values: envelope lines through the far-from-reversal samples (weighted mean
+    # over the tests), the band clipped to >= 0 at the ends of the range, beta from a scan
+    ku, fu = np.average([u for u, _ in up], axis=0, weights=[w for _, w in up])
+    kl, fl = np.average([low for low, _ in lo_env], axis=0, weights=[w for _, w in lo_env])
+    k_secant = abs(float(np.polyfit(all_d, all_p, 1)[0])) or prange / span
+    ku = ku if ku > 0.0 else k_secant
+    kl = kl if kl > 0.0 else k_secant
+    p0s = [float(t.force[0]) for t in tests]
+    u_env = band.fit_params(np.array([ku, fu, kl, fl, 1.0, *p0s]))
+    u_env[2:4] = np.clip(u_env[2:4], 0.0, prange)
+    th_env = band.physical(u_env)
+    betas = np.geomspace(1e-4 * span, 0.5 * span, 25)
+    costs = []
+    for b in betas:
+        th_env[4] = b
+        costs.append(prob.sse(th_env))
+    u0 = u_env.copy()
+    u0[4] = float(betas[int(np.argmin(costs))])
+    start = dict(zip(FANCHER_PARAMS, map(float, band.physical(u0)[:5]), strict=True))
+    # 3. the full fit in the limit-friendly form, bounds from the data's ranges
+    pmin, pmax = float(np.min(all_p)), float(np.max(all_p))
+    lo = np.array([0.0, -np.inf, 0.0, 0.0, 0.0] + [pmin - prange] * nt)
+    hi = np.array([np.inf, np.inf, prange, prange, 10.0 * span] + [pmax + prange] * nt)
+    scale = np.array([prange / span, prange, prange, prange, span] + [prange] * nt)
+    free = np.ones(5 + nt, dtype=bool)
+    nfev = max_nfev if max_nfev is not None else 100 * (5 + nt)
+    sol = _solve(prob, band, u0, free, lo, hi, scale, nfev)
+    u = sol.u
+    theta = band.physical(u)
+    r = sol.fun.copy()
+    cost = float(r @ r)
+    m = r.size
+    segs = _segments(tests)
+    kappa = autocorrelation_factor(r, segs)
+    ok = bool(sol.status > 0 and np.all(np.isfinite(theta)) and np.all(np.isfinite(r)))
+    if sol.status == 0:
+        message = (f"fit of the fancher model to {where} did not converge in {sol.nfev} "
+                   "model evaluations")
+    elif not ok:
+        message = f"fit of the fancher model to {where} failed: {sol.message}"
+    else:
+        message = str(sol.message)
+    # 4. likelihood-ratio tests of the limits: frictionless (2 band widths; the initial loads
+    # and beta lose their meaning with them: 2 + tests degrees of freedom), then Coulomb
+    limit = None
+    if ok:
+        _, r_f, _ = _affine(all_d, all_p, origin=False)
+        if limit_test(cost, float(r_f @ r_f), m, 5 + nt, kappa, chi2_quantile(2 + nt)):
+            return _frictionless_result(tests, labels, "likelihood ratio after the full fit",
+                                        warnings, prob.nfev)
+        u_c = u.copy()
+        u_c[4] = 0.0
+        free_c = free.copy()
+        free_c[4] = False
+        sol_c = _solve(prob, band, u_c, free_c, lo, hi, scale, nfev)
+        r_c = sol_c.fun.copy()
+        cost_c = float(r_c @ r_c)
+        if sol_c.status > 0 and limit_test(cost, cost_c, m, 5 + nt, kappa):
+            limit = "coulomb"
+            sol, u, r, cost = sol_c, sol_c.u, r_c, cost_c
+            theta = band.physical(u)
+            free = free_c
+    params = dict(zip(FANCHER_PARAMS, map(float, theta[:5]), strict=True))
+    # identifiability in the fit parametrisation (its limits are finite points)
+    jac_u = band.jacobian(prob.jacobian(theta))
+    names_all = [*FIT_PARAMS, *(f"initial_load[{i}]" for i in range(nt))]
+    names = [n for n, f in zip(names_all, free, strict=True) if f]
+    at_bound = [n for i, n in enumerate(names_all) if free[i] and i < 5 and math.isfinite(hi[i])
+                and abs(u[i] - hi[i]) <= 1e-6 * scale[i]]
+    ident = assess(jac_u[:, free], r, names, u[free], limits=FANCHER_LIMITS, segments=segs,
+                   at_bound=at_bound, fixed_at_limit=["beta"] if limit == "coulomb" else [])
+    for i in range(nt):  # nuisance parameters: reported per test, not flagged
+        ident.flags.pop(f"initial_load[{i}]")
+    f = ident.flags["f_mean"]  # an offset may well be near zero
+    if f.reason is not None and f.reason.startswith("not determined by the data (standard "
+                                                    "error exceeds"):
+        f.identifiable, f.reason = True, None
+    ident.flags = {k: ident.flags[k] for k in FIT_PARAMS if k in ident.flags}
+    # standard errors of the Fancher parameters: J^T J = R^T R (the small factor of a QR)
+    jac_p = prob.jacobian(theta)[:, free]
+    se_free = stderr_from_jacobian(np.linalg.qr(jac_p, mode="r"), r, int(free.sum()))
+    se = np.full(theta.size, math.inf)
+    se[free] = se_free
+    if limit == "coulomb":
+        se[4] = 0.0
+    stderr = dict(zip(FANCHER_PARAMS, map(float, se[:5]), strict=True))
+    _with_fancher_flags(ident, params, stderr, {})
+    preds = prob.model(theta)
+    per_test = []
+    for i, (t, pm) in enumerate(zip(tests, preds, strict=True)):
+        per_test.append({"name": labels[i], "n": len(t), "nrmse": nrmse(t.force, pm),
+                         "initial_load": float(theta[5 + i]),
+                         "initial_load_stderr": float(se[5 + i])})
+    extra: dict[str, Any] = {"n_samples": int(all_d.size), "nfev": int(prob.nfev),
+                             "start": start, "limit": None,
+                             "frame": "compression positive (deflection = compression, "
+                                      "force = load)"}
+    model: FancherLeafSpring | None = None
+    element_params = dict(params)
+    if limit == "coulomb":
+        s2 = kappa * cost / max(m - int(free.sum()) - 1, 1)
+        element_params["beta"] = _coulomb_beta(prob, theta, cost, s2, span)
+        extra["limit"] = ("Coulomb friction band (beta = 0: the load switches between the "
+                          "envelopes at once)")
+        warnings.append(f"beta is not identifiable: data consistent with a Coulomb friction band; "
+                        f"the fit falls back to beta = 0; the element handed over uses beta = "
+                        f"{element_params['beta']:.3g} m, the largest transition length these "
+                        "data cannot tell from an abrupt switch (the element needs beta > 0)")
+    elif ok and not 1e-4 * span <= params["beta"] <= 10.0 * span:
         warnings.append(f"beta = {params['beta']:.3g} m is far outside the tested deflection "
                         f"range ({span:.3g} m): the data do not determine it")
-    for k in ("k_upper", "k_lower", "beta"):  # (an offset may well be near zero)
-        if ok and not stderr[k] < abs(params[k]):
-            warnings.append(f"{k} is not determined by the data (standard error "
-                            f"{stderr[k]:.3g} >= |value|)")
-    model: FancherLeafSpring | None = None
+    for k, fl in ident.flags.items():
+        if ok and not fl.identifiable and not (limit == "coulomb" and k == "beta") \
+                and (k not in params or k == "beta"):
+            warnings.append(f"{k} is not identifiable: {fl.reason}")
     try:
-        model = FancherLeafSpring(**params)
+        model = FancherLeafSpring(**element_params)
     except InputError as exc:
         ok = False
         message = f"fitted parameters are not a valid spring: {exc}"
     if model is not None:
+        if limit == "coulomb":
+            extra["element"] = model.to_dict()
         cross = model.envelope_crossing()
         if math.isfinite(cross) and float(np.min(all_d)) < cross < float(np.max(all_d)):
             warnings.append(f"the fitted envelopes cross at {cross * 1e3:.1f} mm, inside the "
@@ -370,9 +677,7 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
     return FitResult(
         model_name="fancher", params=params, stderr=stderr,
         nrmse=nrmse(all_p, np.concatenate(preds)), tests=per_test, model=model, success=ok,
-        message=message, warnings=warnings, identifiability=ident,
-        extra={"n_samples": int(all_d.size), "nfev": int(res.nfev), "start": start,
-               "frame": "compression positive (deflection = compression, force = load)"})
+        message=message, warnings=warnings, identifiability=ident, extra=extra)
 
 
 def _fit_linear(tests: list[LeafSpringTest]) -> FitResult:

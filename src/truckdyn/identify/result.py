@@ -101,9 +101,9 @@ class FitResult:
     def to_toml(self, path: str | Path, source: str | None = None) -> Path:
         """Write ``model`` and the parameters (SI) as a TOML file a vehicle config can include."""
         finite = all(math.isfinite(float(v)) for v in self.params.values())
-        if not finite and self.model is not None:
-            # a limit model (e.g. the rigid limit of a Besinger fit): write the element handed
-            # over, whose parameters are finite
+        if (not finite or self.extra.get("limit")) and self.model is not None:
+            # a limit model (e.g. the rigid limit of a Besinger fit, the frictionless limit of a
+            # Fancher fit): write the element handed over, whose parameters are finite and valid
             doc: dict[str, Any] = dict(self.model.to_dict())  # type: ignore[attr-defined]
         else:
             doc = {"model": self.model_name}
