@@ -109,3 +109,19 @@ def test_rig_rejects_a_non_air_model(capsys, tmp_path) -> None:
     code, _, stderr = run(capsys, "rig", "air-spring", str(model), "--out",
                           str(tmp_path / "x.csv"))
     assert code == 2 and "expected an air spring" in stderr
+
+
+def test_fit_of_a_reservoir_to_a_closed_spring_shows_the_fall_back(capsys, tmp_path,
+                                                                   rig_csv) -> None:
+    out = tmp_path / "fitted.toml"
+    code, stdout, stderr = run(capsys, "fit", "air-spring", str(rig_csv), "--reservoir",
+                               "orifice", "--json", "--out", str(out))
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    flag = doc["identifiability"]["parameters"]["orifice_diameter"]
+    assert flag["identifiable"] is False and "data consistent with" in flag["reason"]
+    assert doc["reservoir"] == "none" and doc["requested_reservoir"] == "orifice"
+    assert "falls back to the closed spring" in doc["limit"]
+    sp = registry.component_from_toml(out, "spring")
+    assert sp.model == "air" and not sp.has_reservoir
+    assert "warning: reservoir 'orifice' not needed" in stderr

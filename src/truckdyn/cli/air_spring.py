@@ -182,15 +182,21 @@ def _print_table(res: object) -> None:
     from truckdyn.cli.console import console
 
     con = console()
+    limit = res.extra.get("limit")  # type: ignore[attr-defined]
     tab = Table(title=f"air-spring fit, force NRMSE {res.nrmse:.2%} "  # type: ignore
-                "(SI; pressures gauge)")
+                "(SI; pressures gauge)", caption=f"limit model: {limit}" if limit else None)
     tab.add_column("parameter")
     tab.add_column("value", justify="right")
     tab.add_column("std. error", justify="right")
+    tab.add_column("identifiable")
     fitted = set(res.extra.get("fitted", []))  # type: ignore[attr-defined]
+    ident = res.identifiability  # type: ignore[attr-defined]
+    flags = ident.flags if ident is not None else {}
     for k, v in res.params.items():  # type: ignore[attr-defined]
         se = f"{res.stderr[k]:.3g}" if k in fitted else "fixed"  # type: ignore[attr-defined]
-        tab.add_row(k, f"{v:.6g}", se)
+        f = flags.get(k)
+        tab.add_row(k, f"{v:.6g}", se,
+                    "" if f is None else "yes" if f.identifiable else f"no: {f.reason}")
     con.print(tab)
     tt = Table(title="per test")
     tt.add_column("test")

@@ -28,6 +28,22 @@ frequency dependence of stiffness and damping, so the test frequencies must span
 frequency ``w_c / 2 pi``. The levelling valve is not identified (a bench test does not use it).
 Real air springs also exchange heat with the rubber, so their apparent index rises from about 1
 at quasi-static strokes towards 1.4 with frequency; the model has one index, fitted to all tests.
+
+**Limits and fall-back** (``docs/theory/identification.md``). ``area_gradient = 0`` (a constant
+effective area) is an interior point of its linear scale: a gradient within three standard
+errors of it is refitted at 0 and kept there when the likelihood ratio accepts
+(:func:`~truckdyn.identify.identifiability.limit_test`). A reservoir connection has two ends,
+and both are the closed spring: a connection so narrow that no gas flows in the tested band
+(the bellows alone) and one so wide that reservoir and bellows act as one volume (their sum).
+The closed spring, its volume free, is therefore fitted first (cheap: no fast gas state); it
+starts the reservoir fit, which searches only connections the tests can see (diameters whose
+relaxation frequency lies within :data:`CONNECTION_BAND` of the tested frequencies, reservoirs
+of at least :data:`MIN_RESERVOIR` of the bellows volume: beyond, the response is one of the
+limits to the tests' resolution, and the fast state would demand hundreds of integration steps
+per sample). The closed spring refitted with the reservoir fit's weights is the limit model of
+the likelihood-ratio test; when it is accepted the result is the closed spring
+(``reservoir_volume = 0``; ``extra["reservoir"] = "none"``, ``extra["requested_reservoir"]``,
+``extra["limit"]``, the connection's parameters flagged with the reason).
 """
 
 from __future__ import annotations
@@ -550,8 +566,9 @@ def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | 
                 stderr[k] = 0.0
     extra: dict[str, Any] = {"fitted": fitted, "fixed": sorted(k for k in base
                                                                if k not in fitted),
-                             "start": getattr(fit, "start", None), "reservoir": "none" if limit == "none"
-                             else reservoir, "requested_reservoir": reservoir,
+                             "start": getattr(fit, "start", None),
+                             "reservoir": "none" if limit == "none" else reservoir,
+                             "requested_reservoir": reservoir,
                              "channels": ["force"] + (["pressure"] if use_pressure else []),
                              "n_samples": int(prob.f_meas.size), "nfev": int(res.nfev),
                              "stages": stages, "limit": None,

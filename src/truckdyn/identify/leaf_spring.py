@@ -11,20 +11,53 @@ with ``theta = (k_upper, f_upper, k_lower, f_lower, beta)`` and one nuisance par
 the initial load ``P0`` (the state of the spring when the record starts, unknown in real data).
 The model response is the exact closed form on each sample interval
 (:func:`truckdyn.components.springs.fancher_path_jac`), whose forward sensitivities give the
-exact Jacobian; the optimiser is scipy's ``least_squares`` with MINPACK's Levenberg-Marquardt
-method on ``log k_upper``, ``log k_lower`` and ``log beta`` (so that they stay positive without
-bounds) and the offsets and initial loads as they are.
+exact Jacobian.
+
+**Parametrisation: the limits as finite points.** A record may be consistent with one of the
+model's two limits: the *frictionless* spring (equal envelopes; ``beta`` then has no effect and
+the envelope differences trade against each other along a flat valley) and the *Coulomb band*
+(``beta -> 0``, the load switches between the envelopes at once). Neither is a finite point of
+logarithmic parameters. The fit therefore works in (:data:`FIT_PARAMS`)
+
+    k_mean = (k_upper + k_lower)/2,  f_mean = (f_upper + f_lower)/2     (mean envelope)
+    band_low, band_high = (P_u - P_l)/2 at the ends d_lo, d_hi of the tested range,  >= 0
+    beta >= 0                                                           (transition length, m)
+
+a linear map of the envelopes (so the exact Jacobian carries over by one matrix product). The
+band half-widths, rather than ``k_upper - k_lower`` and ``f_upper - f_lower``, because the model
+describes a hysteresis only where ``P_u >= P_l``: over the tested range that is exactly
+``band_low, band_high >= 0`` (the band is linear in ``d``), and the frictionless spring is the
+one point ``band_low = band_high = 0``. ``beta`` itself, not its inverse (it is a length in this
+model, the decay length of ``exp(-|d - d0|/beta)``): ``beta = 0`` is the Coulomb band and is
+evaluated exactly (every moving interval lands on the envelope). Bounds from the data: the band
+half-widths up to the force range, ``beta`` up to ten deflection ranges, the initial loads within
+a force range of the measured ones. The optimiser is a bounded Levenberg-Marquardt on the
+damped normal equations with the exact Jacobian (:func:`_solve`).
+
+**Sequence, limit tests and fall-back** (:mod:`.identifiability`): (1) the frictionless limit
+``P = k d + f`` in closed form; (2) the score test of ``band_low = band_high = 0`` there
+(``chi^2_2``; ``beta`` is a nuisance parameter only the alternative knows, so the test must
+accept for every ``beta`` of a scan); if it accepts, the fit ends at the limit without the full
+model; (3) the full fit from data-derived starts; (4) likelihood-ratio tests of the frictionless
+limit and of the Coulomb band (refitted with ``beta = 0``). At the frictionless limit the result
+has ``k_upper = k_lower``, ``f_upper = f_lower``, ``beta = nan`` and the element is a
+:class:`LinearSpring` (when ``f = 0`` passes a further test) or a one-envelope Fancher spring; at
+the Coulomb limit ``beta = 0`` is reported and the element uses the largest ``beta`` the data
+cannot tell from it (the element needs ``beta > 0``). ``extra["limit"]`` names the limit model,
+the flags give the reasons. Derivation and checks: ``docs/theory/identification.md``.
 
 Starting values come from the data: each sample is labelled with its direction of motion and its
 travel since the last reversal; on the long monotone runs, the samples far from a reversal lie on
 an envelope, and straight lines through the loading and the unloading ones start
-``k_upper, f_upper`` and ``k_lower, f_lower``; ``beta`` starts at the best point of a
-logarithmic scan of the objective with those envelopes; each ``P0`` at the first measured load.
+``k_upper, f_upper`` and ``k_lower, f_lower`` (the band clipped to ``>= 0``); ``beta`` starts at
+the best point of a logarithmic scan of the objective with those envelopes; each ``P0`` at the
+first measured load.
 
-Standard errors are ``sqrt(diag(s^2 (J^T J)^-1))`` at the optimum (``s^2`` the residual
-variance), valid for independent noise of constant variance. ``model="linear"`` fits
-``P = k d`` (the :class:`~truckdyn.components.springs.LinearSpring` of the same data, the
-linearised spring a simple model would use) in closed form.
+Standard errors of the five reported parameters are ``sqrt(diag(s^2 (J^T J)^-1))`` at the optimum
+(``s^2`` the residual variance), valid for independent noise of constant variance; the flags
+(:func:`~truckdyn.identify.identifiability.assess`) inflate them by the residuals' correlation
+time. ``model="linear"`` fits ``P = k d`` (the :class:`~truckdyn.components.springs.LinearSpring`
+of the same data, the linearised spring a simple model would use) in closed form.
 
 Noise on the measured deflection matters far more than its size suggests: fed to a
 path-dependent model, every small spurious reversal (in a hold, near a turning point) is a small
@@ -42,11 +75,11 @@ import itertools
 import math
 import os
 from collections.abc import Sequence
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from numba import njit
-from scipy.optimize import least_squares
 
 from truckdyn import _jitcache
 from truckdyn.components.base import pack
@@ -315,25 +348,72 @@ class _Band:
 
 def _solve(prob: _FancherProblem, band: _Band, u0: np.ndarray, free: np.ndarray,
            lo: np.ndarray, hi: np.ndarray, scale: np.ndarray, max_nfev: int) -> Any:
-    """Bounded least squares (trust-region reflective, exact Jacobian) over ``u[free]``."""
-    u_fix = u0.copy()
+    """Bounded Levenberg-Marquardt over ``u[free]`` with the exact Jacobian.
 
-    def full(v: np.ndarray) -> np.ndarray:
-        u = u_fix.copy()
-        u[free] = v
-        return u
+    Marquardt's damped normal equations ``(H + lambda diag H) du = -g`` in the variables divided
+    by ``scale`` (``H = J^T J`` and ``g = J^T r`` are ``n x n`` and ``n``: the tall Jacobian is
+    reduced once per iteration, which is what makes this cheaper than an SVD-based trust region
+    on records of thousands of samples), the step projected on the bounds, and the parameters
+    that sit on a bound with the descent pointing outwards held for the step (an active set;
+    Marquardt 1963, Kanzow, Yamashita & Fukushima 2004). Returns an object with ``u``, ``fun``
+    (the residual), ``nfev``, ``status`` (``> 0`` converged, ``0`` the evaluation limit) and
+    ``message``.
+    """
+    idx = np.flatnonzero(free)
+    sc = scale[idx]
+    lo_s, hi_s = lo[idx] / sc, hi[idx] / sc
+    u = u0.copy()
+    u[idx] = np.clip(u[idx], lo[idx], hi[idx])
 
-    def fun(v: np.ndarray) -> np.ndarray:
-        return prob.residual(band.physical(full(v)))
+    def evaluate(uu: np.ndarray) -> np.ndarray:
+        return prob.residual(band.physical(uu))
 
-    def jac(v: np.ndarray) -> np.ndarray:
-        return band.jacobian(prob.jacobian(band.physical(full(v))))[:, free]
-
-    v0 = np.clip(u0[free], lo[free], hi[free])
-    sol = least_squares(fun, v0, jac=jac, bounds=(lo[free], hi[free]), method="trf",
-                        x_scale=scale[free], max_nfev=max_nfev, xtol=1e-12, ftol=1e-12,
-                        gtol=1e-10)
-    sol.u = full(sol.x)
+    r = evaluate(u)
+    cost = float(r @ r)
+    nfev, lam, status = 1, 1e-3, 0
+    message = f"the evaluation limit ({max_nfev}) was reached"
+    while nfev < max_nfev:
+        jac = band.jacobian(prob.jacobian(band.physical(u)))[:, idx] * sc
+        hess = jac.T @ jac
+        grad = jac.T @ r
+        x = u[idx] / sc
+        held = ((x <= lo_s) & (grad > 0.0)) | ((x >= hi_s) & (grad < 0.0))
+        act = ~held
+        if not np.any(act) or float(np.max(np.abs(grad[act]))) <= 1e-14 * max(cost, 1e-300):
+            status, message = 1, "the gradient vanishes (a stationary point)"
+            break
+        diag = np.maximum(np.diag(hess)[act], 1e-30 * max(float(np.max(np.diag(hess))), 1e-300))
+        improved = False
+        while nfev < max_nfev:
+            try:
+                step = np.linalg.solve(hess[np.ix_(act, act)] + lam * np.diag(diag), -grad[act])
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            x_new = x.copy()
+            x_new[act] += step
+            x_new = np.clip(x_new, lo_s, hi_s)
+            u_new = u.copy()
+            u_new[idx] = x_new * sc
+            r_new = evaluate(u_new)
+            nfev += 1
+            cost_new = float(r_new @ r_new) if np.all(np.isfinite(r_new)) else math.inf
+            if cost_new < cost:
+                dx = float(np.max(np.abs(x_new - x) / (np.abs(x) + 1.0)))
+                small = cost - cost_new <= 1e-12 * cost or dx <= 1e-12
+                u, r, cost, improved = u_new, r_new, cost_new, True
+                lam = max(lam / 3.0, 1e-12)
+                if small:
+                    status, message = 2, "the cost and the step no longer change"
+                break
+            lam *= 4.0
+            if lam > 1e16:
+                status, message = 3, "no further decrease of the cost (a minimum)"
+                break
+        if status or not improved:
+            break
+    sol = SimpleNamespace(u=u, fun=r, nfev=nfev, status=status, message=message,
+                          x=u[idx])
     return sol
 
 
@@ -597,14 +677,21 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
         if limit_test(cost, float(r_f @ r_f), m, 5 + nt, kappa, chi2_quantile(2 + nt)):
             return _frictionless_result(tests, labels, "likelihood ratio after the full fit",
                                         warnings, prob.nfev)
-        u_c = u.copy()
-        u_c[4] = 0.0
-        free_c = free.copy()
-        free_c[4] = False
-        sol_c = _solve(prob, band, u_c, free_c, lo, hi, scale, nfev)
-        r_c = sol_c.fun.copy()
-        cost_c = float(r_c @ r_c)
-        if sol_c.status > 0 and limit_test(cost, cost_c, m, 5 + nt, kappa):
+        # (a beta many standard errors from 0 cannot pass: the refit is skipped)
+        jb = band.jacobian(prob.jacobian(theta))
+        with np.errstate(invalid="ignore"):  # (beta = 0: its column vanishes)
+            se_b = stderr_from_jacobian(np.linalg.qr(jb, mode="r"), r, jb.shape[1])[4]
+        coulomb = False
+        if not u[4] > 3.0 * se_b:
+            u_c = u.copy()
+            u_c[4] = 0.0
+            free_c = free.copy()
+            free_c[4] = False
+            sol_c = _solve(prob, band, u_c, free_c, lo, hi, scale, nfev)
+            r_c = sol_c.fun.copy()
+            cost_c = float(r_c @ r_c)
+            coulomb = sol_c.status > 0 and limit_test(cost, cost_c, m, 5 + nt, kappa)
+        if coulomb:
             limit = "coulomb"
             sol, u, r, cost = sol_c, sol_c.u, r_c, cost_c
             theta = band.physical(u)
@@ -627,7 +714,8 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
     ident.flags = {k: ident.flags[k] for k in FIT_PARAMS if k in ident.flags}
     # standard errors of the Fancher parameters: J^T J = R^T R (the small factor of a QR)
     jac_p = prob.jacobian(theta)[:, free]
-    se_free = stderr_from_jacobian(np.linalg.qr(jac_p, mode="r"), r, int(free.sum()))
+    with np.errstate(invalid="ignore"):  # (an unbounded direction: inf, reported as such)
+        se_free = stderr_from_jacobian(np.linalg.qr(jac_p, mode="r"), r, int(free.sum()))
     se = np.full(theta.size, math.inf)
     se[free] = se_free
     if limit == "coulomb":
