@@ -329,7 +329,8 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
     # 1. the simpler model first: the closed spring (no reservoir), the start of the others and
     # the limit both ends of a reservoir connection reduce to (see the module docstring)
     names0 = [k for k in names if k not in _CONNECTION]
-    base0 = {k: v for k, v in base.items() if k not in (*_CONNECTION, "pipe_length")}
+    base0 = base if reservoir == "none" else {  # (a start's reservoir stays held with none)
+        k: v for k, v in base.items() if k not in (*_CONNECTION, "pipe_length")}
     simple = _fit(tests, names0, base0, use_pressure, skip, start, max_nfev)
     chosen, limit, reason = simple, None, None
     stages: dict[str, Any] = {"none": {"nfev": simple.nfev, "cost": simple.cost}}

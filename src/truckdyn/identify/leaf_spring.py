@@ -817,7 +817,11 @@ def fit_leaf_spring(data: TestData | Sequence[TestData], model: str = "fancher",
     Returns a :class:`~truckdyn.identify.result.FitResult` with ``params``, ``stderr``,
     ``nrmse`` (overall and per test in ``tests``) and ``.model`` (the fitted spring). A fit that
     does not converge returns ``success=False`` and says why in ``message`` (the CLI turns that
-    into an error, exit status 2); bad data raise :class:`~truckdyn.errors.InputError`.
+    into an error, exit status 2); bad data raise :class:`~truckdyn.errors.InputError`. A
+    Fancher fit whose data are consistent with a limit model (a frictionless spring, a Coulomb
+    band) ends at that limit: ``extra["limit"]`` names it, ``.model`` is the limit element (a
+    :class:`LinearSpring` for an elastic spring without offset) and ``identifiability`` says
+    which parameters are at their limits and why (module docstring).
     """
     if model not in LEAF_SPRING_FIT_MODELS:
         raise InputError(f"unknown leaf-spring fit model {model!r} "
