@@ -247,3 +247,19 @@ def test_reservoir_fit_to_a_closed_spring_falls_back(kw, tmp_path) -> None:
     path = write_fit_toml(res, tmp_path / "bag.toml")
     again = registry.component_from_toml(path, "spring")
     assert again == res.model and again.reservoir_volume == 0.0
+
+
+def test_orifice_and_pipe_fit_to_an_orifice_reservoir_falls_back_to_the_orifice() -> None:
+    """Data of a reservoir behind an orifice alone, fitted with an orifice and a pipe: the pipe
+    is not needed (its resistance-free limit is the orifice variant), and the orifice fit's
+    values come back (oracle: the simulated spring)."""
+    sp = registry.get("spring", "air").examples()[1]
+    assert sp.pipe_diameter == 0.0 and sp.orifice_diameter > 0.0
+    data = air_spring_tests(sp, (0.3, 1.0, 3.0, 10.0, 30.0), (0.01, 0.025), cycles=3,
+                            noise=0.01, seed=2)
+    res = fit_air_spring(data, reservoir="orifice+pipe", fixed={"pipe_length": 1.0})
+    assert res.success, res.message
+    assert res.extra["reservoir"] == "orifice" and res.params["pipe_diameter"] == 0.0
+    assert "orifice alone" in res.unidentified()["pipe_diameter"]
+    assert res.params["orifice_diameter"] == pytest.approx(sp.orifice_diameter, rel=0.02)
+    assert res.params["reservoir_volume"] == pytest.approx(sp.reservoir_volume, rel=0.03)

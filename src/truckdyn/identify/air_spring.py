@@ -43,7 +43,10 @@ limits to the tests' resolution, and the fast state would demand hundreds of int
 per sample). The closed spring refitted with the reservoir fit's weights is the limit model of
 the likelihood-ratio test; when it is accepted the result is the closed spring
 (``reservoir_volume = 0``; ``extra["reservoir"] = "none"``, ``extra["requested_reservoir"]``,
-``extra["limit"]``, the connection's parameters flagged with the reason).
+``extra["limit"]``, the connection's parameters flagged with the reason). An ``orifice+pipe``
+fit is tested in the same way against each restriction alone (a pipe of no resistance is the
+orifice variant, an orifice of no restriction the pipe variant) and falls back to the better of
+those the data are consistent with.
 """
 
 from __future__ import annotations
@@ -352,6 +355,24 @@ def fit_air_spring(data: Data | Sequence[Data], *, reservoir: str = "none",
                 freqs = [t.frequency for t in tests if t.is_sine] or [math.nan]
                 reason = (AIR_CONNECTION_LIMITS["one_volume"] if fc > max(freqs)
                           else AIR_CONNECTION_LIMITS["closed"])
+        if limit is None and reservoir == "orifice+pipe" and full.ok:
+            # each restriction's own limit: the other alone (a pipe of no resistance, d -> inf,
+            # is the orifice variant; an orifice of none, the pipe variant)
+            kappa = autocorrelation_factor(full.res.fun, full.prob.segments())
+            best: tuple[str, _Fit] | None = None
+            for variant, drop in (("orifice", "pipe_diameter"), ("pipe", "orifice_diameter")):
+                names_v = [k for k in names if k != drop]
+                base_v = {k: v for k, v in base.items()
+                          if not (drop == "pipe_diameter" and k == "pipe_length")}
+                sub = _fit(tests, names_v, base_v, use_pressure, skip, None, max_nfev, full,
+                           weights=(full.prob.w_f, full.prob.w_p), passes=1)
+                stages[variant] = {"nfev": sub.nfev, "cost": sub.cost}
+                if sub.ok and limit_test(full.cost, sub.cost, full.m, len(names), kappa) and (
+                        best is None or sub.cost < best[1].cost):
+                    best = (variant, sub)
+            if best is not None:
+                limit, chosen = best
+                reason = AIR_CONNECTION_LIMITS[limit]
     # 2. the constant effective area (area_gradient = 0), by the likelihood ratio
     grad_limit = False
     if chosen.ok and "area_gradient" in chosen.names:
@@ -381,6 +402,8 @@ AIR_CONNECTION_LIMITS = {
     "closed": "no reservoir (a closed connection: no flow to a reservoir in the tested band)",
     "one_volume": "one volume (the reservoir so freely connected that it acts with the bellows "
                   "as a single volume in the tested band)",
+    "orifice": "the orifice alone (a pipe of negligible resistance)",
+    "pipe": "the pipe alone (an orifice of negligible restriction)",
 }
 
 
@@ -517,7 +540,8 @@ def _fit(tests: list[AirSpringTest], names: list[str], base: dict[str, float],
 def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | None,
             reason: str | None, grad_limit: bool, stages: dict[str, Any]) -> FitResult:
     """The :class:`FitResult` of the chosen fit (``limit``: ``"none"`` when a reservoir fit
-    fell back to the closed spring, for ``reason``; ``grad_limit``: area_gradient = 0)."""
+    fell back to the closed spring, ``"orifice"`` or ``"pipe"`` when an orifice+pipe fit fell
+    back to one restriction, for ``reason``; ``grad_limit``: area_gradient = 0)."""
     prob, names, base, theta, res = fit.prob, fit.names, fit.base, fit.theta, fit.res
     use_pressure = prob.use_pressure
     ok = fit.ok
@@ -565,10 +589,16 @@ def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | 
                 fixed_at_limit.append(k)
                 fitted.append(k)
                 stderr[k] = 0.0
+    if limit in ("orifice", "pipe"):
+        dropped = "pipe_diameter" if limit == "orifice" else "orifice_diameter"
+        limits[dropped] = Limit(math.inf, str(reason))
+        fixed_at_limit.append(dropped)
+        fitted.append(dropped)
+        stderr[dropped] = 0.0
     extra: dict[str, Any] = {"fitted": fitted, "fixed": sorted(k for k in base
                                                                if k not in fitted),
                              "start": getattr(fit, "start", None),
-                             "reservoir": "none" if limit == "none" else reservoir,
+                             "reservoir": limit if limit else reservoir,
                              "requested_reservoir": reservoir,
                              "channels": ["force"] + (["pressure"] if use_pressure else []),
                              "n_samples": int(prob.f_meas.size), "nfev": int(res.nfev),
@@ -590,6 +620,9 @@ def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | 
     if limit == "none":
         notes.append(f"reservoir '{reservoir}' not needed: data consistent with {reason}; the "
                      "fit falls back to the closed spring (no reservoir)")
+    elif limit:
+        notes.append(f"connection '{reservoir}' not needed: data consistent with {reason}; the "
+                     f"fit falls back to the '{limit}' connection")
     if grad_limit:
         notes.append("data consistent with a constant effective area: area_gradient = 0")
     if notes:
