@@ -10,8 +10,11 @@ For every damper an entry names, :func:`attach_controls`
   axle); with ``c_min``/``c_max`` a :class:`~truckdyn.components.controlled.VariableDamper` in
   place of the passive damper; with ``f_max``/``bandwidth`` a
   :class:`~truckdyn.components.controlled.ForceActuator` in parallel with it;
-* checks, before any run, that a linear law does not make the linearised closed loop unstable
-  (continuous time, or sampled with a zero-order hold: the eigenvalues of ``Phi + Gamma K``).
+* checks, before any run, that a linear law on a force device does not make the linearised
+  closed loop unstable: continuous time, the eigenvalues of ``A + B_u K`` (with the actuators'
+  lags as states); sampled, those of the transition over one sample period of the discrete
+  loop the engine runs (the plant by zero-order hold, the sensor filter's state, the delay as a
+  shift register and the actuator lag: :func:`sampled_monodromy`).
 
 Actuators in parallel are appended after the passive elements with zero force at rest, so the
 static equilibrium is the passive vehicle's (kept as it is: a zero gain gives the passive
@@ -59,6 +62,7 @@ class Actuator:
     filter: float | None
     delay: float
     linear: bool  # F = F_d exactly, continuous, linear law: the vehicle stays linear
+    lag: float = 0.0  # the force actuator's first-order lag (s; 1 / (2 pi bandwidth))
 
     @property
     def unit(self) -> str:
@@ -68,7 +72,8 @@ class Actuator:
         return {"damper": self.name, "control": self.control, "law": self.law,
                 "device": self.device, "mode": self.mode, "command_unit": self.unit,
                 "limits": [self.lo, self.hi], "sample_rate_hz": self.sample_rate,
-                "filter_hz": self.filter, "delay_s": self.delay, "linear": self.linear}
+                "filter_hz": self.filter, "delay_s": self.delay, "linear": self.linear,
+                "lag_s": self.lag}
 
 
 def _dense(row: dict[int, float], n: int) -> np.ndarray:
@@ -133,6 +138,7 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
         for sn, fb in zip(sensors, fbs, strict=True):
             damper = elements[sn.element]
             own = damper.component
+            lag = 0.0  # a force actuator's lag (the semi-active devices' are in their elements)
             if type(own) in _DEVICES:
                 if lim is not None:
                     raise InputError(f"control[{k}].limits: {damper.name} is itself a "
@@ -171,7 +177,7 @@ def attach_controls(model: VehicleModel, entries: list[Any]) -> None:
                       and not np.any(fb.ga))
             actuators.append(Actuator(sn.name, el, k, spec.name, device, entry.mode, fb, sn.rel,
                                       float(lo), float(hi), entry.sample_rate, entry.filter,
-                                      float(entry.delay), linear))
+                                      float(entry.delay), linear, lag))
         if spec.linear and any(a.device in ("ideal", "active") for a in actuators
                                if a.control == k):
             if passive_lin is None:
@@ -261,49 +267,174 @@ def _passive_state_space(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
 
 def closed_loop(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, B_u, K)`` with ``u = K x`` the actuators' forces (ideal, unclipped)."""
-    a, minv = passive
+    """``(A, B_u, K)`` of the plant the actuators ``acts`` drive, ``u = K x`` their commands
+    (unclipped): ``x = [q, q', s]`` with ``s`` the force of every actuator with a lag
+    (``s' = (u - s) / lag``); an actuator without lag applies its command at once."""
+    a0, minv = passive
     n = minv.shape[0]
-    bu = np.vstack([np.zeros((n, len(acts))), -minv @ np.array([x.rel for x in acts]).T])
-    kk = np.array([np.concatenate([x.feedback.gq, x.feedback.gv]) for x in acts])
+    lagged = [i for i, x in enumerate(acts) if x.lag > 0.0]
+    m = 2 * n + len(lagged)
+    a = np.zeros((m, m))
+    a[:2 * n, :2 * n] = a0
+    bu = np.zeros((m, len(acts)))
+    for i, x in enumerate(acts):
+        col = -minv @ x.rel  # accelerations per unit force of the actuator (tension positive)
+        if x.lag > 0.0:
+            j = 2 * n + lagged.index(i)
+            a[n:2 * n, j] = col
+            a[j, j] = -1.0 / x.lag
+            bu[j, i] = 1.0 / x.lag
+        else:
+            bu[n:2 * n, i] = col
+    kk = np.zeros((len(acts), m))
+    for i, x in enumerate(acts):
+        kk[i, :2 * n] = np.concatenate([x.feedback.gq, x.feedback.gv])
     return a, bu, kk
+
+
+def sample_instants(acts: list[Actuator]) -> tuple[float, list[tuple[float, list[int]]]] | None:
+    """``(T_c, [(t, [a, ...]), ...])``: the common period of the sampled actuators among
+    ``acts`` (the least common multiple of their periods) and, in order, the instants ``t`` of
+    ``[0, T_c)`` at which some of them sample, with their indices; None without a sampled
+    actuator or when ``T_c`` holds more than 10^4 samples."""
+    from fractions import Fraction
+
+    samp = [i for i, x in enumerate(acts) if x.sample_rate is not None]
+    if not samp:
+        return None
+    periods = [1 / Fraction(acts[i].sample_rate).limit_denominator(10**6) for i in samp]
+    den = math.lcm(*(p.denominator for p in periods))
+    ticks = [int(p * den) for p in periods]  # the periods in units of 1/den s
+    tc = math.lcm(*ticks)
+    if sum(tc // t for t in ticks) > 10**4:
+        return None
+    instants = sorted({k for t in ticks for k in range(0, tc, t)})
+    return tc / den, [(k / den, [i for i, t in zip(samp, ticks, strict=True) if k % t == 0])
+                      for k in instants]
+
+
+def sampled_monodromy(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
+                      ) -> tuple[np.ndarray, float] | None:
+    """``(Psi, T_c)``: the state transition over one common period ``T_c`` of the linearised
+    closed loop with the sampled controllers as the engine runs them
+    (:mod:`truckdyn.control.kernels`): the plant (with the actuators' lags,
+    :func:`closed_loop`; continuous controllers in its matrix) exact between samples, each
+    sampled command held (zero-order hold); at a sample ``j`` of actuator ``a``, ``w_j = K_a
+    x_j``, the sensor filter ``f_j = f_(j-1) + alpha (w_j - f_(j-1))``, ``alpha = 1 -
+    exp(-2 pi f_c T_a)`` (1 without filter), and the delay ``u_j = f_(j-d)``, ``d = delay /
+    T_a`` samples (a shift register, zero at the start). The loop is stable iff every
+    eigenvalue of ``Psi`` lies inside the unit circle. None without a sampled actuator (or with
+    rates whose common period is too long to lift)."""
+    from scipy.linalg import expm
+
+    steps = sample_instants(acts)
+    if steps is None:
+        return None
+    tc, events = steps
+    a, bu, kk = closed_loop(passive, acts)
+    samp = [i for i, x in enumerate(acts) if x.sample_rate is not None]
+    cont = [i for i, x in enumerate(acts) if x.sample_rate is None]
+    ac = a + bu[:, cont] @ kk[cont]
+    nx = a.shape[0]
+    nd = {i: round(acts[i].delay * float(acts[i].sample_rate)) for i in samp}
+    # the full state: [x, h (held commands), per sampled actuator its f_(j-1) ... f_(j-L)]
+    off, o = {}, nx + len(samp)
+    for i in samp:
+        off[i] = o
+        o += max(nd[i], 1)
+    big = np.zeros((o, o))
+    big[:nx, :nx] = ac
+    for c, i in enumerate(samp):
+        big[:nx, nx + c] = bu[:, i]
+
+    def update(i: int) -> np.ndarray:
+        x = acts[i]
+        t = 1.0 / float(x.sample_rate)
+        al = 1.0 if x.filter is None else 1.0 - math.exp(-2.0 * math.pi * x.filter * t)
+        e = np.eye(o)
+        b0, d = off[i], nd[i]
+        f_new = np.zeros(o)  # f_j = (1 - alpha) f_(j-1) + alpha K x_j
+        f_new[:nx] = al * kk[i]
+        f_new[b0] += 1.0 - al
+        h = nx + samp.index(i)
+        e[h] = f_new if d == 0 else np.eye(o)[b0 + d - 1]
+        for r in range(max(d, 1) - 1, 0, -1):  # the shift register
+            e[b0 + r] = np.eye(o)[b0 + r - 1]
+        e[b0] = f_new
+        return e
+
+    psi = np.eye(o)
+    for k, (t0, who) in enumerate(events):
+        for i in who:
+            psi = update(i) @ psi
+        t1 = events[k + 1][0] if k + 1 < len(events) else tc
+        psi = expm(big * (t1 - t0)) @ psi
+    return psi, tc
+
+
+def _timing(acts: list[Actuator]) -> str:
+    """What a sampled loop includes, for messages: ``at 40 Hz (zero-order hold, a 10 Hz sensor
+    filter, a delay of 2 sample(s), a 16 ms actuator lag)``."""
+    rates = sorted({float(x.sample_rate) for x in acts if x.sample_rate is not None})
+    parts = []
+    filters = sorted({float(x.filter) for x in acts if x.filter is not None})
+    if filters:
+        parts.append(f"a {'/'.join(f'{f:g}' for f in filters)} Hz sensor filter")
+    delays = sorted({round(x.delay * float(x.sample_rate)) for x in acts
+                     if x.sample_rate is not None and x.delay > 0})
+    if delays:
+        parts.append(f"a delay of {'/'.join(str(d) for d in delays)} sample(s)")
+    lags = sorted({x.lag for x in acts if x.lag > 0})
+    if lags:
+        parts.append(f"a {'/'.join(f'{1e3 * t:.3g}' for t in lags)} ms actuator lag")
+    text = f"at {'/'.join(f'{r:g}' for r in rates)} Hz (zero-order hold"
+    return text + (", " + ", ".join(parts) if parts else "") + ")"
 
 
 def check_stability(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator], where: str,
                     entry: Any) -> None:
-    """InputError when the linearised loop of ``acts`` is unstable (module docstring);
-    ``entry`` None: several entries' actuators together (continuous time)."""
-    from scipy.linalg import expm
+    """InputError when the linearised closed loop of the force actuators among ``acts`` is
+    unstable (``entry`` None: several entries' actuators together).
 
-    a, bu, kk = closed_loop(passive, acts)
+    Continuous controllers only: the eigenvalues of ``A + B_u K`` (:func:`closed_loop`, with
+    the actuators' lags) must have negative real parts. With sampled controllers: the
+    eigenvalues of the transition over their common period (:func:`sampled_monodromy`: zero-
+    order hold, sensor filter, delay and lag exactly as the engine runs them) must lie inside
+    the unit circle.
+    """
+    acts = [x for x in acts if x.device in ("ideal", "active")]
+    if not acts:
+        return
     if entry is None:
         key = f"{where}: the controllers together"
     else:
         key = f"{where}.weights" if entry.law == "lqr" else f"{where}.gain"
-    acl = a + bu @ kk
-    lam = np.linalg.eigvals(acl)
-    scale = 1.0 + float(np.max(np.abs(lam)))
-    worst = lam[np.argmax(lam.real)]
-    if worst.real > 1e-9 * scale:
-        raise InputError(f"{key}: the closed loop is unstable (a mode at "
-                         f"{abs(worst.imag) / (2 * math.pi):.3g} Hz grows at "
-                         f"{worst.real:.3g} 1/s); lower the gain or change its sign")
-    fs = None if entry is None else entry.sample_rate
-    if fs is not None:
-        t = 1.0 / fs
-        m = a.shape[0]
-        big = np.zeros((m + bu.shape[1], m + bu.shape[1]))
-        big[:m, :m] = a
-        big[:m, m:] = bu
-        e = expm(big * t)
-        phi, gam = e[:m, :m], e[:m, m:]
-        mu = np.linalg.eigvals(phi + gam @ kk)
-        r = float(np.max(np.abs(mu)))
-        if r > 1.0 + 1e-9:
-            raise InputError(f"{key}: the sampled closed loop is unstable at {fs:g} Hz "
-                             f"(|eigenvalue| {r:.4g} > 1 with a zero-order hold); lower the "
-                             "gain or raise sample_rate")
+    sampled = sampled_monodromy(passive, acts)
+    if sampled is None and any(x.sample_rate is not None for x in acts):
+        return  # rates without a short common period (several entries): each checked alone
+    if sampled is None:
+        a, bu, kk = closed_loop(passive, acts)
+        lam = np.linalg.eigvals(a + bu @ kk)
+        scale = 1.0 + float(np.max(np.abs(lam)))
+        worst = lam[np.argmax(lam.real)]
+        if worst.real > 1e-9 * scale:
+            raise InputError(f"{key}: the closed loop is unstable (a mode at "
+                             f"{abs(worst.imag) / (2 * math.pi):.3g} Hz grows at "
+                             f"{worst.real:.3g} 1/s); lower the gain or change its sign")
+        return
+    psi, tc = sampled
+    mu = np.linalg.eigvals(psi)
+    worst = complex(mu[np.argmax(np.abs(mu))])
+    r = abs(worst)
+    if r > 1.0 + 1e-9:
+        growth = math.log(r) / tc
+        f = abs(math.atan2(worst.imag, worst.real)) / (2 * math.pi * tc)
+        raise InputError(f"{key}: the sampled closed loop is unstable {_timing(acts)}: "
+                         f"|eigenvalue| {r:.4g} > 1 over {tc * 1e3:.4g} ms, a mode at "
+                         f"{f:.3g} Hz grows at {growth:.3g} 1/s; lower the gain, raise "
+                         "sample_rate or shorten the delay")
 
 
 __all__ = ["Actuator", "attach_controls", "check_stability", "closed_loop",
-           "control_force_rows", "kept_controls", "nonlinear_controls", "resolve_dampers"]
+           "control_force_rows", "kept_controls", "nonlinear_controls", "resolve_dampers",
+           "sample_instants", "sampled_monodromy"]
