@@ -6,6 +6,9 @@ CSV), the speed and the band give the same ``metrics`` object as ``truckdyn simu
 values from the PSDs; peak tyre load and lift-off as Gaussian estimates), plus the modes and the
 96/53/EC road-friendly check per axle. A vehicle with nonlinear elements is refused unless
 ``--linear`` is given (the message names the element); the linearisation is reported on stderr.
+Controllers (``[[control]]``) are never dropped: a linear law on an ideal actuator is in the
+closed loop; one without linear equivalent (semi-active, sampled unless
+``--sampled-as-continuous``, lagged) is refused, naming it.
 """
 
 from __future__ import annotations
@@ -60,6 +63,10 @@ def response_cmd(
                                            + plain("m")),
     lin_frequency: str = typer.Option("1.5 Hz", "--lin-frequency",
                                       help="Frequency of the linearisation. " + plain("Hz")),
+    sampled_as_continuous: bool = typer.Option(
+        False, "--sampled-as-continuous",
+        help="Analyse sampled linear controllers (no filter, no delay) as continuous-time "
+             "ones (the zero-order hold neglected)."),
     points_per_decade: int = typer.Option(None, "--points-per-decade",
                                           help="Quadrature density (default: from the modes)."),
     out: Path = typer.Option(None, "--out", help="Write the output PSDs as CSV."),
@@ -109,7 +116,8 @@ def response_cmd(
             spec = RoadSpectrum.from_profile(resolve_road(r, 0.0), band=b, coherence=coherence,
                                              source=f"ISO 8608 fit to {r}")
     model = load_vehicle(vehicle, laden=False if unladen else None)
-    model, notes = frequency_model(model, linearize=linear, amplitude=amp, frequency=freq)
+    model, notes = frequency_model(model, linearize=linear, amplitude=amp, frequency=freq,
+                                   sampled_as_continuous=sampled_as_continuous)
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     sysm = linear_system(model)

@@ -213,8 +213,9 @@ def _extend(model: VehicleModel, elements: list[ModelElement],
 
 
 def kept_controls(controls: list[Actuator], elements: list[ModelElement]) -> list[Actuator]:
-    """The actuators whose elements are still controlled devices in ``elements`` (a linear
-    equivalent replaces a variable damper by a describing function: its control is dropped)."""
+    """The actuators whose elements are still controlled devices in ``elements`` (the same
+    vehicle with other passive elements; :func:`linear_controls` decides, before, what a linear
+    equivalent does with each controller)."""
     ok = (IdealActuator, ForceActuator, *_DEVICES)
     return [a for a in controls
             if a.element < len(elements) and isinstance(elements[a.element].component, ok)]
@@ -236,18 +237,94 @@ def control_force_rows(model: VehicleModel) -> tuple[np.ndarray, np.ndarray, np.
     return fq, fv, fr
 
 
+def _why_nonlinear(a: Actuator) -> str:
+    """Why actuator ``a`` is not linear (its first reason)."""
+    if a.device in ("semi", "mr", "mr-bw"):
+        what = {"semi": "variable damper", "mr": "Bingham MR damper",
+                "mr-bw": "Bouc-Wen MR damper"}[a.device]
+        return (f"a semi-active {what}: its command is set by the sign of F_d v_r and clipped "
+                f"to [{a.lo:g}, {a.hi:g}] {a.unit}")
+    if not get_law(a.law).linear:
+        return f"law '{a.law}' is not linear"
+    if a.sample_rate is not None:
+        extra = " and ".join(([] if a.filter is None else ["a sensor filter"])
+                             + (["a delay"] if a.delay > 0 else []))
+        extra = f" with {extra}" if extra else ""
+        return f"sampled at {a.sample_rate:g} Hz{extra}"
+    if a.lag > 0:
+        return f"a force actuator with a {1e3 * a.lag:.3g} ms lag (its bandwidth)"
+    return f"a force actuator limited to +-{a.hi:g} N"
+
+
 def nonlinear_controls(model: VehicleModel) -> list[str]:
     """One line per actuator that is not linear (empty when the controllers are)."""
-    out = []
+    return [f"control[{a.control}] on {a.name} is not linear ({_why_nonlinear(a)})"
+            for a in model.controls if not a.linear]
+
+
+def continuous_equivalents(model: VehicleModel) -> tuple[list[Actuator], list[str]]:
+    """``(actuators, notes)``: ``model``'s sampled linear laws on force devices replaced by
+    their continuous-time controllers (the zero-order hold neglected: a fair equivalent well
+    below the sample rate), for the frequency domain when asked for; InputError for one with a
+    sensor filter or a delay (not modelled there). Other actuators as they are."""
+    out: list[Actuator] = []
+    notes: list[str] = []
+    for a in model.controls:
+        if (a.sample_rate is None or a.device not in ("ideal", "active")
+                or not get_law(a.law).linear):
+            out.append(a)
+            continue
+        if a.filter is not None or a.delay > 0:
+            raise InputError(f"vehicle '{model.name}': control[{a.control}] on {a.name} is "
+                             f"{_why_nonlinear(a)}: the frequency domain has no sensor filter "
+                             "or delay; simulate it")
+        out.append(replace(a, sample_rate=None, linear=a.device == "ideal"))
+        notes.append(f"control[{a.control}] on {a.name}: sampled at {a.sample_rate:g} Hz, "
+                     "analysed as its continuous-time controller (zero-order hold neglected)")
+    return out, notes
+
+
+def linear_controls(model: VehicleModel
+                    ) -> tuple[list[ModelElement], list[Actuator], list[str]]:
+    """``(elements, actuators, notes)``: ``model``'s controllers in its linear equivalent, or
+    InputError naming the first that has none. Never drops a controller.
+
+    Kept as they are: a linear law on an ideal actuator in continuous time (already linear).
+    Made linear, with a note: a force actuator with a force limit and no lag (about the static
+    state its force is zero, inside the limit: the tangent is the ideal actuator's, and the
+    element becomes one). Refused: a semi-active damper (switched or clipped by the sign of
+    ``F_d v_r``), a nonlinear law (``add``), a sampled controller (its continuous-time
+    equivalent only when asked for: :func:`continuous_equivalents`), a lagged actuator (its lag
+    is a state the frequency domain's second-order model has no room for).
+    """
+    elements = list(model.elements)
+    out: list[Actuator] = []
+    notes: list[str] = []
     for a in model.controls:
         if a.linear:
+            out.append(a)
             continue
-        why = ("a semi-active damper" if a.device in ("semi", "mr", "mr-bw")
-               else "a limited actuator"
-               if a.device == "active" else "sampled" if a.sample_rate is not None
-               else f"law '{a.law}'")
-        out.append(f"control[{a.control}] on {a.name} is not linear ({why})")
-    return out
+        where = f"vehicle '{model.name}': control[{a.control}] on {a.name}"
+        why = _why_nonlinear(a)
+        spec = get_law(a.law)
+        if a.device in ("semi", "mr", "mr-bw") or not spec.linear:
+            raise InputError(f"{where} has no linear equivalent ({why}); simulate it "
+                             "(truckdyn simulate) or drop its [[control]] entry for the "
+                             "passive vehicle")
+        if a.sample_rate is not None:
+            raise InputError(f"{where} is {why}: its continuous-time equivalent is not "
+                             "assumed; ask for it (truckdyn response --sampled-as-continuous) "
+                             "or simulate it")
+        if a.lag > 0:
+            raise InputError(f"{where} has no linear equivalent here ({why}: a state the "
+                             "frequency domain does not model); simulate it")
+        if a.device == "active":
+            e = elements[a.element]
+            elements[a.element] = replace(e, component=IdealActuator())
+            notes.append(f"control[{a.control}] on {a.name}: force limit +-{a.hi:g} N "
+                         "inactive about the static state (small signals)")
+        out.append(replace(a, linear=True))
+    return elements, out, notes
 
 
 def _passive_state_space(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
@@ -436,5 +513,5 @@ def check_stability(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuator]
 
 
 __all__ = ["Actuator", "attach_controls", "check_stability", "closed_loop",
-           "control_force_rows", "kept_controls", "nonlinear_controls", "resolve_dampers",
-           "sample_instants", "sampled_monodromy"]
+           "continuous_equivalents", "control_force_rows", "kept_controls", "linear_controls",
+           "nonlinear_controls", "resolve_dampers", "sample_instants", "sampled_monodromy"]

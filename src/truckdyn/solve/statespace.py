@@ -62,6 +62,8 @@ def element_kc(e: ModelElement) -> tuple[float, float] | None:
 def _describe(e: ModelElement) -> str:
     comp = e.component
     role = _ROLE_TEXT.get(e.role, e.role)
+    if e.role == "actuator":
+        return f"{e.name} is a controlled {comp.model}"
     if int(comp.kind) == kinds.POINT_TIRE:
         return f"{e.name} is a polynomial point {role} (k2 or k3 not zero)"
     return f"{e.name} is a {comp.model} {role}"
@@ -80,8 +82,10 @@ def require_linear(model: VehicleModel) -> None:
     """Raise :class:`InputError` naming the first nonlinear element of ``model``."""
     bad = nonlinear_elements(model)
     if bad:
-        from truckdyn.control.build import nonlinear_controls
+        from truckdyn.control.build import linear_controls, nonlinear_controls
 
+        if model.controls:
+            linear_controls(model)  # a controller without linear equivalent: say so first
         others = ([e.name for e in model.elements if element_kc(e) is None]
                   + [ln.split(" is ")[0] for ln in nonlinear_controls(model)])[1:]
         more = f" (also {', '.join(others)})" if others else ""
@@ -91,26 +95,40 @@ def require_linear(model: VehicleModel) -> None:
 
 
 def frequency_model(model: VehicleModel, linearize: bool = False, amplitude: float = 0.01,
-                    frequency: float = 1.5) -> tuple[VehicleModel, list[str]]:
+                    frequency: float = 1.5, sampled_as_continuous: bool = False
+                    ) -> tuple[VehicleModel, list[str]]:
     """The model to analyse in the frequency domain, and notes on what was done to it.
 
     A linear ``model`` is returned as is. Otherwise, with ``linearize`` the model is replaced by
     its linear equivalent (:func:`truckdyn.vehicle.model.linearized`: tangent stiffness of
     memoryless springs, describing functions of dampers and hysteretic springs at ``amplitude``
-    m and ``frequency`` Hz) and every polynomial tyre by its tangent stiffness at its static
-    deflection (same static force, its damping kept); without it :class:`InputError` names the
-    first nonlinear element.
+    m and ``frequency`` Hz; the controllers kept, made linear or refused, never dropped) and
+    every polynomial tyre by its tangent stiffness at its static deflection (same static force,
+    its damping kept); without it :class:`InputError` names the first nonlinear element or
+    controller. ``sampled_as_continuous``: sampled linear controllers (no sensor filter, no
+    delay) are analysed as their continuous-time controllers
+    (:func:`truckdyn.control.build.continuous_equivalents`); otherwise refused.
     """
+    import copy
+
     from truckdyn.components.linearized import LinearizedElement
 
+    notes: list[str] = []
+    if sampled_as_continuous and model.controls:
+        from truckdyn.control.build import continuous_equivalents
+
+        controls, notes = continuous_equivalents(model)
+        if notes:
+            model = copy.copy(model)
+            model.controls = controls
     if not nonlinear_elements(model):
-        return model, []
+        return model, notes
     if not linearize:
         require_linear(model)
-    notes = []
     lin = model.linearized(amplitude, frequency)  # type: ignore[attr-defined]
+    notes += list(lin.meta.get("linearized", {}).get("controls", []))
     n_changed = sum(1 for e in model.elements if element_kc(e) is None
-                    and int(e.component.kind) != kinds.POINT_TIRE)
+                    and int(e.component.kind) != kinds.POINT_TIRE and e.role != "actuator")
     if n_changed:
         notes.append(f"linearised {n_changed} nonlinear element(s) by describing functions at "
                      f"{amplitude * 1e3:g} mm and {frequency:g} Hz")

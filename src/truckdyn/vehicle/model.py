@@ -418,18 +418,22 @@ def linearized(model: VehicleModel, amplitude: float = 0.01, frequency: float = 
     dampers and elements with memory (Besinger series spring, Fancher and Bouc-Wen hysteresis)
     by their first-harmonic (describing-function) stiffness and energy-equivalent damping for
     a sinusoidal deflection of ``amplitude`` (m) at ``frequency`` (Hz) about the static state.
-    Tyres keep their stiffness (lift-off remains in the time domain). The amplitude and
-    frequency are recorded in ``meta["linearized"]``.
+    Tyres keep their stiffness (lift-off remains in the time domain). The controllers
+    (``[[control]]``) are kept, made linear or refused by
+    :func:`truckdyn.control.build.linear_controls` (never dropped). The amplitude and
+    frequency (and notes on the controllers) are recorded in ``meta["linearized"]``.
     """
     from dataclasses import replace
 
     from truckdyn.components.linearized import LinearizedElement, describing_function
+    from truckdyn.control.build import kept_controls, linear_controls
 
     if model.x_static is None:
         model.equilibrium()
     assert model.x_static is not None
+    elements, controls, control_notes = linear_controls(model)
     new_elements = []
-    for e, x0 in zip(model.elements, model.x_static, strict=True):
+    for e, x0 in zip(elements, model.x_static, strict=True):
         comp = e.component
         if e.role == "tire" or comp.is_linear():
             new_elements.append(e)
@@ -446,7 +450,10 @@ def linearized(model: VehicleModel, amplitude: float = 0.01, frequency: float = 
         lin = LinearizedElement(k=k, c=c, F0=f0, x0=float(x0),
                                 source=f"{comp.model}: {comp!r}")
         new_elements.append(replace(e, component=lin))
+    info: dict[str, Any] = {"amplitude_m": amplitude, "frequency_hz": frequency}
+    if control_notes:
+        info["controls"] = control_notes
     out = model.with_elements(new_elements, name=f"{model.name} (linearised)",
-                              meta={"linearized": {"amplitude_m": amplitude,
-                                                   "frequency_hz": frequency}})
+                              meta={"linearized": info})
+    out.controls = kept_controls(controls, out.elements)
     return out
