@@ -2,6 +2,7 @@
 
 from truckdyn.cli import (  # noqa: F401
     air_spring,
+    control,
     damper,
     demo,
     identify,

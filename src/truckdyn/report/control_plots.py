@@ -71,33 +71,14 @@ def control_section(ds: xr.Dataset, skip: float | None = None, heading: str = "h
     return h
 
 
-def _summary(label: str, ds: xr.Dataset, skip: float | None) -> dict[str, Any]:
-    from truckdyn.solve.summary import run_metrics
-
-    m = run_metrics(ds, skip=skip)
-    ctl = m.get("control", {})
-    return {"label": label, "aw": m["ride"]["cg"]["aw_m_s2"],
-            "accel": m["body"]["accel_rms_m_s2"],
-            "axles": {a: (v["dlc"], v["suspension_deflection_rms_m"])
-                      for a, v in m["axles"].items()},
-            "diss": sum(v["energy_dissipated_J"] for v in ctl.values()),
-            "supp": sum(v["energy_supplied_J"] for v in ctl.values())}
-
-
 def comparison_section(runs: Sequence[tuple[str, xr.Dataset]], skip: float | None = None,
                        heading: str = "h2") -> str:
-    """Passive against controlled runs (``(label, dataset)``, the same vehicle and road): ride
-    comfort, DLC and RMS suspension deflection per axle, the controllers' energy."""
-    sums = [_summary(lb, ds, skip) for lb, ds in runs]
-    axles = list(sums[0]["axles"]) if sums else []
-    header = ["run", "a_w CG [m/s²]", "RMS accel CG [m/s²]"]
-    header += [f"DLC {a}" for a in axles] + [f"RMS travel {a} [mm]" for a in axles]
-    header += ["controllers dissipated [kJ]", "supplied [kJ]"]
-    rows = []
-    for s in sums:
-        ax = s["axles"]
-        rows.append([s["label"], s["aw"], s["accel"], *[ax[a][0] for a in axles],
-                     *[1e3 * ax[a][1] for a in axles], 1e-3 * s["diss"], 1e-3 * s["supp"]])
+    """Passive against controlled runs (``(label, dataset)``, the same vehicle and road): the
+    figures of :func:`truckdyn.control.compare.comparison` (ride comfort, DLC and RMS
+    suspension deflection per axle, the controllers' energy)."""
+    from truckdyn.control.compare import comparison, table
+
+    header, rows = table(comparison(runs, skip))
     return (f"<{heading}>Passive and controlled</{heading}>\n<p>"
             + escape("The same vehicle on the same road; the controllers' energy over the "
                      "record after the settling interval.") + "</p>\n"
@@ -143,8 +124,12 @@ def pareto_from_store(store: Any, comfort: str = "ride.cg.aw_m_s2",
     y = df[cols].to_numpy(dtype=float).mean(axis=1)
     pts = [(", ".join(f"{_num(r[c])}" for c in params), float(r[comfort]), float(yy))
            for (_, r), yy in zip(df.iterrows(), y, strict=True)]
-    what = friendliness if len(cols) == 1 else f"mean of {friendliness}"
-    return pareto_figure(pts, comfort, what)
+    what = friendliness if len(cols) == 1 else f"mean of {', '.join(cols)}"
+    fig = pareto_figure(pts, comfort, what)
+    if params:
+        fig.axes[0].set_title("points labelled by " + ", ".join(c[len("param."):]
+                                                               for c in params), fontsize=8)
+    return fig
 
 
 def _num(v: Any) -> str:

@@ -120,12 +120,14 @@ def load_config(source: str | Path) -> tuple[dict[str, Any], Path | None, str]:
 
 
 def load_vehicle(source: str | Path, laden: bool | None = None, linear: bool | None = None,
-                 amplitude: float = 0.01, frequency: float = 1.5) -> VehicleModel:
+                 amplitude: float = 0.01, frequency: float = 1.5,
+                 control: bool = True) -> VehicleModel:
     """Load, validate and assemble a vehicle (a TOML path or a built-in name with variants).
 
     ``laden`` overrides the payload switch; ``linear`` returns the linear equivalent
     (describing functions at ``amplitude`` m and ``frequency`` Hz, see
-    :func:`~truckdyn.vehicle.model.linearized`).
+    :func:`~truckdyn.vehicle.model.linearized`); ``control=False``: the passive vehicle, the
+    file's ``[[control]]`` entries left out (its dampers as the file gives them).
     """
     name = str(source)
     lin = False
@@ -139,7 +141,7 @@ def load_vehicle(source: str | Path, laden: bool | None = None, linear: bool | N
             lin = True
         source = base
     raw, base_dir, label = load_config(source)
-    raw = {k: v for k, v in raw.items() if k != "nonlinear"}
+    raw = {k: v for k, v in raw.items() if k != "nonlinear" and (control or k != "control")}
     try:
         raw = inline_includes(raw, base_dir)
     except InputError as exc:
