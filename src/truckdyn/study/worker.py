@@ -123,13 +123,15 @@ def flatten_metrics(ds: Any, wanted: list[str] | None = None) -> dict[str, float
     :func:`truckdyn.solve.summary.run_metrics` (the one definition, with its settling skip)
     flattened: ``wanted=None`` gives the default metrics (``body.*`` and the per-axle
     :data:`~truckdyn.study.vehicles.AXLE_METRICS`); with ``wanted`` the names asked for, among
-    them the extras ``axles.<axle>.dlsf`` and the ISO 2631-1 ride metrics ``ride.<point>.*``.
+    them the extras ``axles.<axle>.dlsf``, the ISO 2631-1 ride metrics ``ride.<point>.*`` and
+    the controlled dampers' ``control.<damper>.*``.
     """
     from truckdyn.solve.summary import flatten, run_metrics
     from truckdyn.study.vehicles import AXLE_METRICS
 
     m = run_metrics(ds)
-    flat = flatten({k: m[k] for k in ("body", "axles", "ride", "structure") if k in m})
+    flat = flatten({k: m[k] for k in ("body", "axles", "ride", "structure", "control")
+                    if k in m})
     if wanted is None:
         return {k: v for k, v in flat.items() if k.startswith("body.") or (
             k.startswith("axles.") and k.rsplit(".", 1)[1] in AXLE_METRICS) or (
