@@ -441,11 +441,14 @@ def sampled_monodromy(passive: tuple[np.ndarray, np.ndarray], acts: list[Actuato
         return e
 
     psi = np.eye(o)
+    flows: dict[float, np.ndarray] = {}  # the transitions over each distinct interval
     for k, (t0, who) in enumerate(events):
         for i in who:
             psi = update(i) @ psi
-        t1 = events[k + 1][0] if k + 1 < len(events) else tc
-        psi = expm(big * (t1 - t0)) @ psi
+        h = round((events[k + 1][0] if k + 1 < len(events) else tc) - t0, 12)
+        if h not in flows:
+            flows[h] = expm(big * h)
+        psi = flows[h] @ psi
     return psi, tc
 
 
