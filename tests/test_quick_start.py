@@ -74,7 +74,7 @@ def test_simulate_json_imports_neither_xarray_nor_scipy_signal_nor_plotting() ->
                                  "scipy.stats", "truckdyn.report")) == []
 
 
-def test_pint_is_imported_without_dask_and_converts_the_same_from_its_cache(tmp_path) -> None:
+def test_pint_is_imported_without_dask_and_converts_the_same(tmp_path) -> None:
     code = ("import sys\n"
             "from truckdyn.units import to_si\n"
             "print(repr(to_si('60 km/h', 'm/s')), repr(to_si('2.5 t', 'kg')), "
@@ -84,8 +84,8 @@ def test_pint_is_imported_without_dask_and_converts_the_same_from_its_cache(tmp_
     env = {**os.environ, "TRUCKDYN_CACHE_DIR": str(tmp_path)}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, env=env).stdout.split() for _ in range(2)]
-    assert any((tmp_path / "pint").iterdir())  # the first run stored pint's definitions
-    assert runs[0] == runs[1]  # the second read them back: the same conversions
+    assert runs[0] == runs[1]
+    assert not (tmp_path / "pint").exists()  # no pickle of pint's definitions is kept
     assert runs[0] == [repr(60 / 3.6), repr(2500.0), "False", "True"]
 
 

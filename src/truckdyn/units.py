@@ -53,15 +53,9 @@ def ureg() -> pint.UnitRegistry:
     global _UREG
     if _UREG is None:
         pint = _import_pint()
-        try:  # pint's parsed definitions kept in truckdyn's cache folder: 5x faster to build
-            from truckdyn._jitcache import cache_dir
-
-            _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
-                                      on_redefinition="ignore",
-                                      cache_folder=cache_dir() / "pint")
-        except Exception:  # no writable folder, or a cache file another process is writing
-            _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
-                                      on_redefinition="ignore")
+        # no cache_folder: pint's cache is a pickle, and truckdyn loads no pickle from disk
+        _UREG = pint.UnitRegistry(autoconvert_offset_to_baseunit=True,
+                                  on_redefinition="ignore")
         # spatial and temporal frequencies count cycles: 1 cycle/m is 1 1/m here (pint's own
         # cycle is 2 pi radian, which would turn cycles/m into rad/m)
         _UREG.define("cycle = 1 = cyc")
