@@ -20,8 +20,9 @@ generates a road does not import the analysis, the file readers or the event sha
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from truckdyn._lazy import lazy_names
 
 # imported at once: the function ``iri`` has the name of its module, which the import system
 # would otherwise bind on this package (as the module) when any code imports truckdyn.road.iri
@@ -39,7 +40,6 @@ _MODULES: dict[str, tuple[str, ...]] = {
                 "class_bounds", "class_gd", "iso_class", "iso_psd"),
     "profile": ("RoadProfile",),
 }
-_WHERE = {name: mod for mod, names in _MODULES.items() for name in names}
 
 if TYPE_CHECKING:
     from truckdyn.road.analysis import (
@@ -82,19 +82,6 @@ if TYPE_CHECKING:
     from truckdyn.road.profile import RoadProfile
 
 
-def __getattr__(name: str) -> Any:
-    mod = _WHERE.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'truckdyn.road' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"truckdyn.road.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
-
-
 __all__ = [
     "CLASSES",
     "CLASS_GD",
@@ -134,3 +121,5 @@ __all__ = [
     "step",
     "write_profile_csv",
 ]
+
+__getattr__, __dir__ = lazy_names("truckdyn.road", globals(), _MODULES, __all__)

@@ -9,10 +9,11 @@ recovery matrices and, through ``kernel_data()``, the plain arrays of
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from truckdyn._lazy import lazy_names
 
 _MODULES: dict[str, tuple[str, ...]] = {
     "beam": ("BeamModel", "build_beam"),
@@ -22,7 +23,6 @@ _MODULES: dict[str, tuple[str, ...]] = {
     "plate": ("PlateModel", "build_plate"),
     "schema": ("StructureDescription", "check_overlaps", "load_description"),
 }
-_WHERE = {name: mod for mod, names in _MODULES.items() for name in names}
 
 if TYPE_CHECKING:
     from truckdyn.structure.beam import BeamModel
@@ -31,21 +31,6 @@ if TYPE_CHECKING:
     from truckdyn.structure.model import Recovery, StructureModel
     from truckdyn.structure.plate import PlateModel
     from truckdyn.structure.schema import StructureDescription, check_overlaps, load_description
-
-
-def __getattr__(name: str) -> Any:
-    """The names of the submodules, imported on first use (:pep:`562`): the engine needs only
-    :mod:`.data` and :mod:`.kernels`, not the beam and plate builders (scipy) or the schema."""
-    mod = _WHERE.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'truckdyn.structure' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"truckdyn.structure.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
 
 
 def build_structure(desc: StructureDescription) -> StructureModel:
@@ -77,3 +62,5 @@ __all__ = ["BeamModel", "PlateModel", "Recovery", "StructureData", "StructureDes
            "StructureModel", "build_structure", "check_modes_for_step", "check_overlaps",
            "empty_structure_data", "load_description", "load_structure", "max_stable_step",
            "pack_structures"]
+
+__getattr__, __dir__ = lazy_names("truckdyn.structure", globals(), _MODULES, __all__)
