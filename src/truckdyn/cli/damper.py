@@ -9,6 +9,7 @@ line and exit status 2; a fit that does not converge prints its result and exits
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -113,8 +114,12 @@ def rig_damper(
 
 @fit_app.command("damper")
 def fit_damper_cmd(
-    data_file: Path = typer.Argument(..., help="Damper test CSV."),
-    model: str = typer.Option("besinger", "--model", help="besinger | bilinear | linear"),
+    data_files: list[Path] = typer.Argument(
+        ..., help="Damper test CSV file(s); the tests of several files are fitted together."),
+    model: str = typer.Option(
+        "besinger", "--model",
+        help="besinger | bilinear | linear | mr-bingham | mr-bouc-wen (MR dampers: tests at "
+        "two or more coil currents)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     out: Path | None = typer.Option(None, "--out", help="Write the fitted damper (TOML)."),
     plot: Path | None = typer.Option(None, "--plot", help="PNG: measured vs fitted loops."),
@@ -123,28 +128,38 @@ def fit_damper_cmd(
         None, "--columns", help="Which file column is which, for data of other programs: "
         "time=Time,displacement=Stroke,force=Force (units after the name in [], () or a "
         "space; without a test column the file is one test)."),
+    current: str | None = typer.Option(
+        None, "--current", help="Coil current of each file without a 'current' column, one "
+        "per file in order (MR dampers), e.g. 0A,0.5A,1A. " + plain("A")),
     cross_validate: bool = typer.Option(
         False, "--cross-validate", help="Model-form check: fit every model on the sine tests "
         "and validate it on the random test(s), and the reverse; prints a table (JSON: "
         "\"cross_validation\")."),
 ) -> None:
-    """Identify a damper model from bench-test data (Yang, Chen & Li 2015, Fig. 2.12).
+    """Identify a damper model from bench-test data (Yang, Chen & Li 2015, Fig. 2.12; MR
+    dampers: Spencer et al. 1997).
 
     Example: truckdyn fit damper rig.csv --model besinger --out params.toml
+
+    MR damper, one file per current: truckdyn fit damper i0.csv i1.csv i2.csv --current 0,1,2
+    --model mr-bingham --out mr.toml
     """
     from truckdyn.files import check_output_file
     from truckdyn.identify.damper import fit_damper
-    from truckdyn.rig.damper_data import read_damper_csv
 
     for p, what in ((out, "--out"), (plot, "--plot")):
         if p is not None:
             check_output_file(p, what)
-    data = read_damper_csv(data_file, columns=columns)
+    data = _read_files(data_files, columns, current, model)
+    data_file = data.source
     res = fit_damper(data, model, progress=None if quiet else _err)
     report = None
     if cross_validate:
         from truckdyn.identify.model_form import cross_validate_damper
 
+        if model.startswith("mr-"):
+            raise InputError("--cross-validate: compares the passive damper models; not "
+                             f"available with --model {model}")
         if not quiet:
             _err("model-form check: cross-validation of besinger, bilinear, linear")
         report = cross_validate_damper(data)
@@ -170,7 +185,9 @@ def fit_damper_cmd(
         from truckdyn.report.damper_plots import plot_fit_overview, plot_random, plot_tests
         from truckdyn.report.figures import save
 
-        if data.sine_tests():
+        if model.startswith("mr-"):
+            save(plot_tests(data, res.model), plot)
+        elif data.sine_tests():
             save(plot_fit_overview(data, res.model), plot)
         elif len(data) == 1 and data[0].name.startswith("random"):
             save(plot_random(data[0], res.model), plot)
@@ -180,6 +197,41 @@ def fit_damper_cmd(
     if not res.success:
         _err(f"error: {data_file}: the {model} fit did not converge ({res.message})")
         raise typer.Exit(code=2)
+
+
+def _read_files(paths: list[Path], columns: str | None, current: str | None,
+                model: str = "") -> object:
+    """The tests of every file, with the per-file ``--current``; test names made unique."""
+    from truckdyn.rig.damper_data import DamperTestData, read_damper_csv
+
+    cur: list[float | None] = [None] * len(paths)
+    if current is not None:
+        vals = parse_list(current, "A", "--current", nonnegative=True)
+        if len(vals) != len(paths):
+            raise InputError(f"--current: {len(vals)} value(s) for {len(paths)} file(s); give "
+                             "one current per file")
+        cur = list(vals)
+    parts = [read_damper_csv(p, columns=columns, current=c)
+             for p, c in zip(paths, cur, strict=True)]
+    if model.startswith("mr-"):
+        for p, part in zip(paths, parts, strict=True):
+            if any(math.isnan(t.current) for t in part):
+                raise InputError(f"{p}, column 'current': missing; the {model} fit needs the "
+                                 "coil current of every test (a 'current [A]' column, or "
+                                 "--current with one value per file)")
+    if len(parts) == 1:
+        return parts[0]
+    seen: set[str] = set()
+    tests = []
+    for p, part in zip(paths, parts, strict=True):
+        for t in part:
+            if t.name in seen:
+                t.name = f"{Path(p).stem}:{t.name}"
+            if t.name in seen:
+                raise InputError(f"{p}, column 'test': test '{t.name}' appears twice")
+            seen.add(t.name)
+            tests.append(t)
+    return DamperTestData(tests, ", ".join(str(p) for p in paths))
 
 
 def _print_table(res: object) -> None:
@@ -196,8 +248,11 @@ def _print_table(res: object) -> None:
     base = res.extra.get("baselines", {})  # type: ignore[attr-defined]
     for m in base:
         tt.add_column(f"{m} NRMSE", justify="right")
+    with_i = any("current" in t for t in res.tests)  # type: ignore[attr-defined]
+    if with_i:
+        tt.add_column("current (A)", justify="right")
     for t in res.tests:  # type: ignore[attr-defined]
-        tt.add_row(t["name"], f"{t['nrmse']:.2%}",
+        tt.add_row(t["name"], f"{t['nrmse']:.2%}", *([f"{t['current']:g}"] if with_i else []),
                    *[f"{base[m]['tests'][t['name']]:.2%}" for m in base])
     con.print(tt)
     for w in res.warnings:  # type: ignore[attr-defined]

@@ -45,6 +45,9 @@ rigid Besinger element does not exist), which ``to_toml`` writes.
 ``"bilinear"`` (``Cc, Ce``) and ``"linear"`` (``c``) are linear least-squares fits of the
 force-velocity points with the same weights; for ``"besinger"`` they are also reported beside
 it (``result.extra["baselines"]``).
+
+``"mr-bingham"`` and ``"mr-bouc-wen"`` fit magnetorheological dampers to tests at several coil
+currents: :mod:`truckdyn.identify.mr_damper`.
 """
 
 from __future__ import annotations
@@ -79,10 +82,11 @@ from truckdyn.identify.identifiability import (
     limit_test,
     score_test,
 )
+from truckdyn.identify.mr_damper import MR_MODELS, fit_mr
 from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
 from truckdyn.rig.damper_data import DamperTest, DamperTestData, check_test, read_damper_csv
 
-MODELS = ("besinger", "bilinear", "linear")
+MODELS = ("besinger", "bilinear", "linear", *MR_MODELS)
 BESINGER_PARAMS = ("Cc", "Ce", "Cb", "vlim", "alpha", "k1", "k2")
 _LOG_RATIO_MAX = math.log(0.98 * MAX_DAMPING_RATIO)
 
@@ -742,7 +746,9 @@ def fit_damper(data: DamperTestData | str | os.PathLike[str] | list[DamperTest],
     ----------
     data : test data (:class:`~truckdyn.rig.damper_data.DamperTestData`), a list of tests or
         the path of a damper CSV file.
-    model : ``"besinger"``, ``"bilinear"`` or ``"linear"``.
+    model : ``"besinger"``, ``"bilinear"``, ``"linear"``, or for a magnetorheological damper
+        tested at several coil currents (``DamperTest.current``) ``"mr-bingham"`` or
+        ``"mr-bouc-wen"`` (:mod:`truckdyn.identify.mr_damper`).
     compare : also fit the linear and bilinear models and report them in
         ``result.extra["baselines"]`` (default: True for ``"besinger"``).
     progress : called with a line of text at each stage.
@@ -766,6 +772,8 @@ def fit_damper(data: DamperTestData | str | os.PathLike[str] | list[DamperTest],
         warnings.simplefilter("ignore", RuntimeWarning)
         if model == "besinger":
             res = _fit_besinger(d, say)
+        elif model in MR_MODELS:
+            res = fit_mr(list(ds), source, model, say)
         else:
             res = _fit_memoryless(d, model)
     if compare is None:

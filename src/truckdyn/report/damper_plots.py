@@ -13,6 +13,8 @@ needed); save them with ``fig.savefig(path)``.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,7 +26,12 @@ from truckdyn.rig.damper_data import DamperTest, DamperTestData
 
 
 def _model_force(model: Any, test: DamperTest) -> np.ndarray:
-    """The model's force along the test's path (warm-started over one period for a sine)."""
+    """The model's force along the test's path (warm-started over one period for a sine); an
+    MR damper at the test's coil current."""
+    if hasattr(model, "command") and math.isfinite(test.current):
+        from truckdyn.rig.damper import at_current
+
+        model = at_current(model, test.current)
     if test.is_sine and test.cycles >= 1.5 and getattr(model, "n_states", 0):
         n1 = int(np.searchsorted(test.time, test.time[0] + 1.0 / test.frequency))
         t = np.concatenate([test.time[:n1], test.time + test.time[n1] - test.time[0]])

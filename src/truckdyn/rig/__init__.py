@@ -3,6 +3,8 @@
 from truckdyn.rig.damper import (
     DEFAULT_AMPS,
     DEFAULT_FREQS,
+    at_current,
+    current_matrix_test,
     qct545_test,
     random_test,
     simulate_damper,
@@ -28,6 +30,8 @@ __all__ = [
     "DamperTest",
     "DamperTestData",
     "LeafSpringTest",
+    "at_current",
+    "current_matrix_test",
     "preload_cycle_test",
     "qct545_test",
     "random_test",

@@ -16,6 +16,12 @@ Besinger damper so stiff that this needs more than 64 steps per sample the L-sta
 driver :func:`truckdyn.components.dampers.besinger_drive_implicit` is used instead
 (``method="auto"``).
 
+A magnetorheological damper (a controlled element of :mod:`truckdyn.components.controlled`,
+``mr-bingham`` or ``mr-bouc-wen``) is tested at a fixed coil current, its ``command``
+(:func:`current_matrix_test`: the sine matrix at each of several currents). Its lagged-current
+state starts at the command, so at a fixed current it is settled from the first sample; the
+tests carry the current (``DamperTest.current``, the ``current`` column of the CSV).
+
 Optional measurement noise (``noise``, e.g. 0.02): Gaussian, independent per sample, with a
 standard deviation of ``noise`` times the RMS of the test's force and of its displacement,
 added to both channels; the velocity is the commanded (exact) one. Seeds make it reproducible.
@@ -23,6 +29,7 @@ added to both channels; the velocity is the commanded (exact) one. Seeds make it
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -215,3 +222,40 @@ def loop_energy(test: DamperTest) -> float:
     if not test.is_sine:
         return e
     return e / (float(test.time[-1] - test.time[0]) * test.frequency)
+
+
+def at_current(damper: object, current: float) -> object:
+    """The MR damper ``damper`` with its command (coil current, A) set to ``current``."""
+    cur = float(current)
+    if not (math.isfinite(cur) and cur >= 0.0):
+        raise InputError(f"current: must be >= 0 A, got {current!r}")
+    if not (dataclasses.is_dataclass(damper) and hasattr(damper, "command")):
+        raise InputError(f"current: {type(damper).__name__} is not a controlled damper (no "
+                         "command to set)")
+    return dataclasses.replace(damper, command=cur)  # type: ignore[type-var]
+
+
+def current_matrix_test(damper: object, currents: Sequence[float],
+                        freqs: Sequence[float] = DEFAULT_FREQS,
+                        amps: Sequence[float] = DEFAULT_AMPS, *, cycles: int = 3,
+                        settle_cycles: int = 2, fs: float = 500.0, noise: float = 0.0,
+                        seed: int | None = None, random: bool = False,
+                        method: str = "auto") -> DamperTestData:
+    """The sine matrix (and with ``random`` a random test) of an MR damper at each coil current
+    (A) of ``currents``: tests named ``<test>@<current>A`` with ``DamperTest.current`` set."""
+    if len(currents) == 0:
+        raise InputError("currents: need at least one current")
+    rng = np.random.default_rng(seed)
+    tests: list[DamperTest] = []
+    for cur in currents:
+        dmp = at_current(damper, cur)
+        sub = sine_matrix_test(dmp, freqs, amps, cycles=cycles, settle_cycles=settle_cycles,
+                               fs=fs, noise=noise, seed=int(rng.integers(2**31)), method=method)
+        if random:
+            sub = sub + random_test(dmp, fs=fs, noise=noise, seed=int(rng.integers(2**31)),
+                                    method=method)
+        for t in sub:
+            t.name = f"{t.name}@{float(cur):g}A"
+            t.current = float(cur)
+            tests.append(t)
+    return DamperTestData(tests)

@@ -3,11 +3,16 @@
 A damper test file (docs/user-guide.md, "Damper test files") is a CSV table with a
 ``name [unit]`` header: ``test`` (label; may be left out for a file of one test),
 ``time``, ``displacement``, ``force`` and optionally ``velocity``, ``frequency`` and
-``amplitude``; units in the header are converted to SI on read
-(``displacement [mm]``, ``force [kN]``). Rows of one test are contiguous. Displacement is the
+``amplitude`` and ``current``; units in the header are converted to SI on read
+(``displacement [mm]``, ``force [kN]``, ``current [mA]``). Rows of one test are contiguous.
+Displacement is the
 piston displacement, extension (rebound) positive; force is tension positive. ``frequency`` is
 the sine frequency in Hz, **0 for a non-sinusoidal (random) test**; ``amplitude`` the sine
-amplitude (0 when not a sine).
+amplitude (0 when not a sine). ``current`` is the coil current of a magnetorheological (MR)
+damper during the test (A; one value per test, like ``frequency``): what the MR fits
+(``fit_damper(..., model="mr-bingham")``) need to tell the currents apart. A file without it
+reads as tests of unknown current (``nan``); files of one current each can be given their
+current when read (``read_damper_csv(path, current=1.5)``, ``truckdyn fit damper --current``).
 
 When the file has no ``velocity`` column it is derived from the displacement with a
 Savitzky-Golay differentiating filter (a least-squares cubic over a sliding window, Savitzky &
@@ -44,6 +49,7 @@ COLUMNS = (
     ColumnSpec("velocity", "m/s", required=False),
     ColumnSpec("frequency", "Hz", required=False),
     ColumnSpec("amplitude", "m", required=False),
+    ColumnSpec("current", "A", required=False),
 )
 #: the columns as read: ``test`` may be left out for a file of a single test
 COLUMNS_TEST_OPTIONAL = (ColumnSpec("test", numeric=False, required=False), *COLUMNS[1:])
@@ -57,6 +63,7 @@ class DamperTest:
     ``velocity_source`` says where the velocity came from: ``"measured"`` (a file column),
     ``"commanded"`` (the rig's exact input) or ``"derived"`` (:func:`derive_velocity`).
     ``rows`` are the 1-based data rows of the file (for error messages), if read from one.
+    ``current``: the coil current (A) of an MR damper held during the test; ``nan`` unknown.
     """
 
     name: str
@@ -68,6 +75,7 @@ class DamperTest:
     amplitude: float = 0.0
     velocity_source: str = "measured"
     rows: np.ndarray | None = None
+    current: float = math.nan
 
     @property
     def is_sine(self) -> bool:
@@ -187,24 +195,37 @@ def check_test(test: DamperTest, source: str | None = None) -> None:
                          f"{np.ptp(test.displacement):.3g} m < {MIN_MOTION:g} m)")
     if not (math.isfinite(test.frequency) and test.frequency >= 0.0):
         raise InputError(f"{w}, column 'frequency': must be >= 0 Hz, got {test.frequency}")
+    if not (math.isnan(test.current) or (math.isfinite(test.current) and test.current >= 0.0)):
+        raise InputError(f"{w}, column 'current': must be >= 0 A, got {test.current}")
     if test.is_sine and test.cycles < 0.999:
         raise InputError(f"{w}: covers {test.cycles:.3g} cycles of {test.frequency:g} Hz, "
                          "need at least one")
 
 
 def read_damper_csv(path: str | os.PathLike[str],
-                    columns: str | dict[str, str] | None = None) -> DamperTestData:
+                    columns: str | dict[str, str] | None = None,
+                    current: float | None = None) -> DamperTestData:
     """Read a damper test file (format in the module docstring), converted to SI and checked.
 
     ``columns`` maps truckdyn's column names to the file's (``"time=Time,displacement=Stroke,
     force=Force"``, :func:`truckdyn.tables.parse_column_mapping`) for measured data of other
     programs. Without a ``test`` column the whole file is one test named after the file.
+    ``current``: the coil current (A) of every test of a file without a ``current`` column (a
+    file with one raises :class:`InputError`: two sources for one value).
     """
     from truckdyn.tables import parse_column_mapping
 
     p = Path(path)
     mapping = parse_column_mapping(columns, [c.name for c in COLUMNS])
     cols = read_table(p, COLUMNS_TEST_OPTIONAL, min_rows=MIN_SAMPLES, mapping=mapping)
+    if current is not None:
+        if "current" in cols:
+            raise InputError(f"{p}, column 'current': the file gives the current; do not give "
+                             "it again (--current)")
+        cur = float(current)
+        if not (math.isfinite(cur) and cur >= 0.0):
+            raise InputError(f"{p}: current must be >= 0 A, got {current!r}")
+        cols["current"] = np.full(cols["time"].size, cur)
     if "test" not in cols:
         cols["test"] = np.array([p.stem] * cols["time"].size, dtype=object)
     labels = cols["test"]
@@ -228,7 +249,7 @@ def read_damper_csv(path: str | os.PathLike[str],
         sl = slice(starts[lab], ends[lab] + 1)
         rows = np.arange(starts[lab], ends[lab] + 1) + 1
         meta: dict[str, float] = {}
-        for col in ("frequency", "amplitude"):
+        for col in ("frequency", "amplitude", "current"):
             if col in cols:
                 vals = cols[col][sl]
                 diff = np.flatnonzero(vals != vals[0])
@@ -241,7 +262,8 @@ def read_damper_csv(path: str | os.PathLike[str],
         x = cols["displacement"][sl].copy()
         test = DamperTest(name=lab, time=t, displacement=x, force=cols["force"][sl].copy(),
                           velocity=np.zeros_like(t), frequency=meta.get("frequency", 0.0),
-                          amplitude=meta.get("amplitude", 0.0), rows=rows)
+                          amplitude=meta.get("amplitude", 0.0), rows=rows,
+                          current=meta.get("current", math.nan))
         if "velocity" in cols:
             test.velocity = cols["velocity"][sl].copy()
             check_test(test, str(p))
@@ -267,6 +289,9 @@ def write_damper_csv(data: DamperTestData | Sequence[DamperTest],
         cols["velocity"] = []
     cols["frequency"] = []
     cols["amplitude"] = []
+    with_i = any(math.isfinite(t.current) for t in tests)
+    if with_i:
+        cols["current"] = []
     for t in tests:
         m = t.time.size
         cols["test"] += [t.name] * m
@@ -277,6 +302,11 @@ def write_damper_csv(data: DamperTestData | Sequence[DamperTest],
             cols["velocity"] += list(t.velocity)
         cols["frequency"] += [float(t.frequency)] * m
         cols["amplitude"] += [float(t.amplitude)] * m
+        if with_i:
+            if not math.isfinite(t.current):
+                raise InputError(f"{path}: test '{t.name}' has no current while others have "
+                                 "one")
+            cols["current"] += [float(t.current)] * m
     units = {"test": "", "time": "s", "displacement": "m", "force": "N", "velocity": "m/s",
-             "frequency": "Hz", "amplitude": "m"}
+             "frequency": "Hz", "amplitude": "m", "current": "A"}
     return write_table(path, cols, units)
