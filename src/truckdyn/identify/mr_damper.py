@@ -35,13 +35,13 @@ and ``x0``. The start comes from the Bingham fit: at high velocity the Bouc-Wen 
 ``c0 c1/(c0 + c1) v + alpha z_max c1/(c0 + c1)``, so ``c0 ~ c_B``, ``alpha z_max ~ f_B`` with
 ``z_max = (A/(beta + gamma))^(1/n)`` from the Bingham transition speed ``v0`` (the relative
 displacement ``v0^2 / (2 a omega^2)`` after a reversal of a sine ``a sin(omega t)``), and a
-small grid over ``z_max`` and ``c1/c0`` picks the best; then bounded least squares
-(finite-difference Jacobian of the compiled histories). Sine tests start two periods before their record
+small grid over ``z_max`` and ``c1/c0`` picks the best; then bounded least squares (finite-
+difference Jacobian of the compiled histories). Sine tests start two periods before their record
 from rest (``z = 0``, ``y`` the mean displacement; the first period of the record is run twice
 first), as the virtual rig settles them (:mod:`truckdyn.rig.damper`, ``settle_cycles = 2``);
-other tests at rest at their first sample. The internal displacement ``y`` has a slow mode
-(time constant ``(c0 + c1)/k0``, seconds) that is not settled after two periods: a rig that
-settled its tests differently leaves a force offset, which the fit puts into ``k1 (x - x0)``.
+other tests at rest at their first sample. The internal displacement ``y`` has a slow mode (time
+constant ``(c0 + c1)/k0``, seconds) that is not settled after two periods: a rig that settled
+its tests differently leaves a force offset, which the fit puts into ``k1 (x - x0)``.
 
 Residuals: each test's divided by its force range (every test counts). **Identifiability** as
 in :mod:`truckdyn.identify.damper`: :func:`~.identifiability.assess` (standard errors inflated
@@ -179,7 +179,7 @@ class _Bingham:
 
     def jac(self, q: np.ndarray) -> np.ndarray:
         """Jacobian of the residuals in the scaled parameters."""
-        c0, fy, c0i, fyi, v0 = q * self.scale
+        _, fy, _, fyi, v0 = q * self.scale
         d = self.d
         g = _sgn(d.v, v0)
         if v0 > 0.0:
@@ -362,7 +362,8 @@ def _bw_histories(rows: np.ndarray, t: np.ndarray, x: np.ndarray, v: np.ndarray,
     test ``k``'s record: RK4 with ``x, v`` linear inside each sample interval (as
     :func:`truckdyn.rig.drive.drive_element`), ``nsub`` steps per interval; a test with
     ``nwarm[k] > 1`` first runs its first ``nwarm[k]`` intervals (one period, sample
-    ``nwarm[k]`` at one period after the first) ``warm`` times from rest (``z = 0``, ``y = y0[k]``)."""
+    ``nwarm[k]`` at one period after the first) ``warm`` times from rest (``z = 0``,
+    ``y = y0[k]``)."""
     s = np.zeros(MAXSTATE)
     tmp = np.zeros(MAXSTATE)
     k1 = np.zeros(MAXSTATE)

@@ -14,7 +14,6 @@ needed); save them with ``fig.savefig(path)``.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Sequence
 from typing import Any
 
