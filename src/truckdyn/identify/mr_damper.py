@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 from scipy.optimize import least_squares, nnls
+from scipy.stats import chi2
 
 from truckdyn.components.base import MAXSTATE
 from truckdyn.components.controlled import MRBingham, MRBoucWen, mr_bouc_wen_kernel_at
@@ -95,7 +96,7 @@ BW_LIMITS = {
 }
 _COEF_MAX = 20.0  # largest scaled coefficient (times the force the data reach)
 _V0_MAX = 0.5     # largest v0 / v_max
-_BW_MAX_NSUB = 64
+_BW_MAX_NSUB = 16
 
 
 class _MRData:
@@ -153,7 +154,12 @@ def _nnls_tall(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _sgn(v: np.ndarray, v0: float) -> np.ndarray:
-    return np.sign(v) if v0 <= 0.0 else np.tanh(v / v0)
+    """``tanh(v / v0)``; at the limit ``v0 = 0`` the sign, 0 for speeds below ``1e-9`` of the
+    largest (the rounding of a sampled reversal, ``a omega cos(pi/2)``, is a zero speed)."""
+    if v0 > 0.0:
+        return np.tanh(v / v0)
+    tiny = 1e-9 * float(np.max(np.abs(v))) if v.size else 0.0
+    return np.where(np.abs(v) <= tiny, 0.0, np.sign(v))
 
 
 class _Bingham:
@@ -404,8 +410,9 @@ def _bw_histories(rows: np.ndarray, t: np.ndarray, x: np.ndarray, v: np.ndarray,
                         s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
                 if rec:
                     out[i + 1] = mr_bouc_wen_kernel_at(rows, k, x[i + 1], v[i + 1], s, 0, k1)
-            if not rec:  # one period later: the phase of the record's start
-                s[1] += x[a] - x[a + nwarm[k]]
+            # (one period later: the phase of the record's start; the state is kept as it is,
+            # not shifted by x[a] - x[a + nwarm]: a noisy displacement there would leave an
+            # offset of y that the slow mode keeps for the whole test)
 
 
 class _BoucWen:
@@ -429,11 +436,25 @@ class _BoucWen:
         self.nsub = 1
         self.nfev = 0
         self.out = np.empty(d.f.size)
+        # bounds from the data: z_max between a quarter of the travel in one sample interval at
+        # the largest speed (a sharper transition is invisible: the Bingham limit) and the
+        # stroke; alpha z_max, c0, c1 within 20 times (1e-4 to 1e3 for c1) the data's scales
+        dt = float(np.median(np.diff(d.tests[0].time)))
+        self.z_min = 0.25 * d.vref * dt
+        amax = max(0.5 * float(np.ptp(d.x)), 10.0 * self.z_min)
+        bnd = {"alpha_a": (1e-6 * d.fref / amax, _COEF_MAX * d.fref / self.z_min),
+               "c0_a": (1e-4 * cr, _COEF_MAX * cr), "c1_a": (1e-4 * cr, 1e3 * cr),
+               "gamma": (1e-3 * amax ** -n, self.z_min ** -n),
+               "beta": (1e-3 * amax ** -n, self.z_min ** -n)}
+        self.alpha_b_max = _COEF_MAX * d.fref / self.z_min / d.imax
         lo, hi = [], []
         for name in BW_PARAMS:
             if name in _BW_LOG:
-                lo.append(-np.inf)
-                hi.append(np.inf)
+                lo.append(math.log(bnd[name][0]))
+                hi.append(math.log(bnd[name][1]))
+            elif name == "alpha_b":
+                lo.append(0.0)
+                hi.append(self.alpha_b_max / self.lin_scale[name])
             elif name == "x0":
                 lo.append(-1e3)
                 hi.append(1e3)
@@ -511,8 +532,8 @@ class _BoucWen:
 
         sol = least_squares(lambda z: self.residual(full(z)), th0[free],
                             bounds=(self.lo[free], self.hi[free]), method="trf",
-                            diff_step=1e-5, x_scale=1.0, max_nfev=max_nfev, ftol=1e-7,
-                            xtol=1e-6)
+                            diff_step=1e-5, x_scale=1.0, max_nfev=max_nfev, ftol=1e-8,
+                            xtol=1e-8)
         return full(sol.x), sol
 
     def jac(self, th: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -568,11 +589,11 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
     progress(f"stage 3/3: all {len(BW_PARAMS)} parameters (bounded least squares, "
              f"{model.nsub} RK4 substeps per sample)")
     free = np.ones(len(BW_PARAMS), dtype=bool)
-    th, sol = model.solve(th0, free, 60)
+    th, sol = model.solve(th0, free, 25)
     nsub = model.nsub
     model.set_nsub(th)
     if model.nsub > nsub:
-        th, sol = model.solve(th, free, 30)
+        th, sol = model.solve(th, free, 10)
     r = model.residual(th).copy()
     cost = float(r @ r)
     m = r.size
@@ -587,7 +608,7 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
         tl[k] = 0.0
         fl = free.copy()
         fl[k] = False
-        tl, sl = model.solve(tl, fl, 30)
+        tl, sl = model.solve(tl, fl, 10)
         rl = model.residual(tl).copy()
         if limit_test(cost, float(rl @ rl), m, int(free.sum()), kappa):
             progress(f"likelihood ratio: data consistent with {BW_LIMITS[name].description}; "
@@ -596,6 +617,26 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
             cost = float(r @ r)
             limits_taken.append(name)
             ident = _bw_assess(model, th, free, r, limits_taken)
+    # the Bingham limit (c1 -> inf, z_max -> 0, k0, k1 -> 0): taken when the Bouc-Wen fit is not
+    # significantly better (likelihood ratio, chi^2 with the difference of free parameters)
+    rb = (_bingham_force(bing.model, d) - d.f) * d.w  # type: ignore[arg-type]
+    cost_b = float(rb @ rb)
+    dof = int(free.sum()) - sum(1 for f in bing.identifiability.flags.values()  # type: ignore
+                                if not f.at_limit)
+    s2 = kappa * cost / max(m - int(free.sum()), 1)
+    if cost_b - cost <= float(chi2.ppf(0.99, max(dof, 1))) * s2:
+        progress(f"likelihood ratio: the Bouc-Wen fit (NRMSE {nrmse(d.f, model.force(th)):.3%})"
+                 f" is not significantly better than its Bingham limit (NRMSE "
+                 f"{bing.nrmse:.3%}); the fit falls back to the Bingham model")
+        bing.warnings.insert(0, "mr-bouc-wen: data consistent with the Bingham limit of the "
+                             "Bouc-Wen model (c1 -> inf, z_max -> 0, k0, k1 -> 0); the result "
+                             "is the Bingham fit")
+        bing.extra["limits"] = ["the Bingham limit of the Bouc-Wen model",
+                                *bing.extra["limits"]]
+        bing.extra["bouc_wen"] = {"params": model.params(th), "nrmse": nrmse(
+            d.f, model.force(th)), "evaluations": model.nfev}
+        bing.extra["stages"] = {"evaluations": model.nfev, "substeps": model.nsub}
+        return bing
     params = model.params(th)
     for k in limits_taken:
         params[k] = 0.0
