@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from truckdyn.components.dampers import BesingerDamper, damper_from_toml
@@ -117,3 +120,68 @@ def test_fit_cross_validate_reports_every_model_both_ways(tmp_path: Path) -> Non
     r = _run("fit", "damper", "sines.csv", "--cross-validate", cwd=tmp_path)
     assert r.returncode == 2 and "cross-validation needs sine tests and at least one" \
         in r.stderr
+
+
+def test_mr_rig_fit_out_toml_round_trip(tmp_path: Path) -> None:
+    from truckdyn.components.controlled import MRBingham
+
+    (tmp_path / "mr.toml").write_text('model = "mr-bingham"\nc0 = "2 kN*s/m"\nfy = "300 N"\n'
+                                      'c0_i = 4000.0\nfy_i = 2500.0\ni_max = "2 A"\n')
+    r = _run("rig", "damper", "mr.toml", "--currents", "0,1A,2000mA", "--freqs", "1,2",
+             "--amps", "10mm,20mm", "--noise", "0.01", "--seed", "5", "--out", "rig.csv",
+             cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "current [A]" in (tmp_path / "rig.csv").read_text().splitlines()[0]
+    r = _run("fit", "damper", "rig.csv", "--model", "mr-bingham", "--json", "--out",
+             "fit.toml", "--plot", "fit.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["model"] == "mr-bingham" and len(doc["tests"]) == 12
+    flags = doc["identifiability"]["parameters"]
+    assert all(flags[k]["identifiable"] is True for k in ("c0", "fy", "c0_i", "fy_i", "v0"))
+    assert (tmp_path / "fit.png").stat().st_size > 1000
+    el = damper_from_toml(tmp_path / "fit.toml")
+    assert isinstance(el, MRBingham)
+    p = doc["params"]
+    for v in (-0.3, -0.004, 0.002, 0.25):
+        for i in (0.0, 0.7, 2.0):
+            want = ((p["c0"] + p["c0_i"] * i) * v
+                    + (p["fy"] + p["fy_i"] * i) * float(np.tanh(v / p["v0"])))
+            assert float(el.force_at(v, i)) == pytest.approx(want, rel=1e-12)
+    # the truth the rig used is recovered (1 % noise: well within 1 %)
+    assert p["c0_i"] == pytest.approx(4000.0, rel=0.01) and p["fy"] == pytest.approx(300.0,
+                                                                                    rel=0.01)
+    # a table on stdout, with the current of each test
+    r = _run("fit", "damper", "rig.csv", "--model", "mr-bingham", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0 and "mr-bingham fit" in r.stdout and "current (A)" in r.stdout
+
+
+def test_mr_fit_files_per_current_and_bad_input(tmp_path: Path) -> None:
+    from truckdyn.components.controlled import MRBingham
+    from truckdyn.rig import current_matrix_test, write_damper_csv
+
+    d = current_matrix_test(MRBingham(c0=2e3, fy=300.0, c0_i=4e3, fy_i=2500.0), (0.0, 2.0),
+                            (1.0,), (0.01,), noise=0.01, seed=2)
+    for t in d:
+        write_damper_csv([dataclasses.replace(t, current=math.nan)],
+                         tmp_path / f"i{t.current:g}.csv")
+    r = _run("fit", "damper", "i0.csv", "i2.csv", "--current", "0,2A", "--model",
+             "mr-bingham", "--json", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["currents"] == [0.0, 2.0]
+    for args, text in (
+            (["i0.csv", "i2.csv", "--model", "mr-bingham"],
+             "i0.csv, column 'current': missing"),
+            (["i0.csv", "i2.csv", "--current", "1", "--model", "mr-bingham"],
+             "--current: 1 value(s) for 2 file(s)"),
+            (["i0.csv", "--current", "1", "--model", "mr-bouc-wen"],
+             "all tests at 1 A"),
+            (["i0.csv", "i2.csv", "--current", "0,-1", "--model", "mr-bingham"],
+             "--current"),
+            (["i0.csv", "i2.csv", "--current", "0,2", "--model", "mr-bingham",
+              "--cross-validate"], "--cross-validate")):
+        r = _run("fit", "damper", *args, cwd=tmp_path)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not
+                 ln.startswith("stage")]
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+        assert text in lines[-1], r.stderr

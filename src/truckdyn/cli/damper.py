@@ -58,6 +58,9 @@ def rig_damper(
     velocity: bool = typer.Option(True, "--velocity/--no-velocity",
                                   help="Write the velocity column."),
     plot: Path | None = typer.Option(None, "--plot", help="PNG of the loops."),
+    currents: str | None = typer.Option(
+        None, "--currents", help="MR damper (mr-bingham, mr-bouc-wen): run the tests at each "
+        "coil current, e.g. 0,0.5A,1A (a 'current' column is written). " + plain("A")),
 ) -> None:
     """Synthetic bench tests of a damper on the virtual rig, written as CSV.
 
@@ -87,6 +90,16 @@ def rig_damper(
     if not (sine or random or qct545):
         raise InputError("no test selected (--no-sine without --random or --qct545)")
     data = DamperTestData([])
+    if currents is not None:
+        from truckdyn.rig import current_matrix_test
+
+        if qct545 or not sine:
+            raise InputError("--currents: runs the sine matrix (and --random) at each current; "
+                             "not with --qct545 or --no-sine")
+        i_list = parse_list(currents, "A", "--currents", nonnegative=True)
+        data = current_matrix_test(damper, i_list, f_list, a_list, cycles=cycles, fs=rate,
+                                   noise=noise, seed=seed, random=random)
+        sine = random = False
     if sine:
         data = data + sine_matrix_test(damper, f_list, a_list, cycles=cycles, fs=rate,
                                        noise=noise, seed=seed)
@@ -105,7 +118,12 @@ def rig_damper(
         from truckdyn.report.damper_plots import plot_fit_overview, plot_random
         from truckdyn.report.figures import save
 
-        if data.sine_tests():
+        if currents is not None:
+            from truckdyn.report.damper_plots import plot_tests
+
+            save(plot_tests(data, None, title="Virtual rig: MR damper at several currents"),
+                 plot)
+        elif data.sine_tests():
             save(plot_fit_overview(data, None, title="Virtual rig: damper loops"), plot)
         else:
             save(plot_random(data[0]), plot)
@@ -150,6 +168,9 @@ def fit_damper_cmd(
     for p, what in ((out, "--out"), (plot, "--plot")):
         if p is not None:
             check_output_file(p, what)
+    if cross_validate and model.startswith("mr-"):
+        raise InputError("--cross-validate: compares the passive damper models; not "
+                         f"available with --model {model}")
     data = _read_files(data_files, columns, current, model)
     data_file = data.source
     res = fit_damper(data, model, progress=None if quiet else _err)
@@ -157,9 +178,6 @@ def fit_damper_cmd(
     if cross_validate:
         from truckdyn.identify.model_form import cross_validate_damper
 
-        if model.startswith("mr-"):
-            raise InputError("--cross-validate: compares the passive damper models; not "
-                             f"available with --model {model}")
         if not quiet:
             _err("model-form check: cross-validation of besinger, bilinear, linear")
         report = cross_validate_damper(data)
