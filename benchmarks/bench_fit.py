@@ -13,6 +13,12 @@ folder that holds its ``truckdyn`` package::
 
 The baseline runs in a subprocess (``--only``, its own numba cache folder) on the records made
 by this version, written as damper CSV files to a temporary folder, so both fit the same data.
+
+MR dampers (issue 14 part 4): the 16-test matrix at 5 coil currents (0-2 A, 80 tests, 1 %
+noise) made by an ``mr-bingham`` and by an ``mr-bouc-wen`` damper, each fitted by both MR models,
+printed side by side (``--mr`` runs only these; main has no MR fit, so there is no baseline)::
+
+    python benchmarks/bench_fit.py --mr
 """
 
 from __future__ import annotations
@@ -63,6 +69,46 @@ def fit_times(data: dict[str, object]) -> dict[str, dict[str, object]]:
     return rows
 
 
+MR_CASES = ("mr-bingham", "mr-bouc-wen")
+
+
+def mr_data() -> dict[str, object]:
+    from truckdyn.components.controlled import MRBingham, MRBoucWen
+    from truckdyn.rig import current_matrix_test
+
+    truths = {"mr-bingham": MRBingham(c0=2e3, fy=300.0, c0_i=4e3, fy_i=2500.0, i_max=2.0,
+                                      lag=0.01),
+              "mr-bouc-wen": MRBoucWen(alpha_a=4.2e5, alpha_b=2.1e6, c0_a=2.1e3, c0_b=350.0,
+                                       c1_a=2.8e4, c1_b=3e3, k0=4.7e3, k1=500.0,
+                                       gamma=1.08e6, beta=1.08e6, A=1.0, n=2.0, u_max=2.0,
+                                       lag=0.005)}
+    return {k: current_matrix_test(t, (0.0, 0.5, 1.0, 1.5, 2.0), noise=0.01, seed=7)
+            for k, t in truths.items()}
+
+
+def mr_fit_times(data: dict[str, object]) -> None:
+    from truckdyn.identify import fit_damper
+
+    small = {k: [next(t for t in d if t.current == i) for i in (0.0, 2.0)]
+             for k, d in data.items()}
+    for m in MR_CASES:  # compile
+        fit_damper(small["mr-bouc-wen"], m)
+    print("MR dampers: 16-test matrix x 5 currents (0-2 A), 1 % noise; wall / CPU s, NRMSE, "
+          "result")
+    print(f"{'data made by':<13} {'samples':>8}  " + "  ".join(f"{m + ' fit':<44}"
+                                                          for m in MR_CASES))
+    for name, d in data.items():
+        cells = []
+        for m in MR_CASES:
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = fit_damper(d, m)
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+            lim = "; ".join(res.extra.get("limits", [])) or "no limit"
+            cells.append(f"{dt:5.1f} /{cpu:5.1f}  {res.nrmse:6.2%}  {res.model_name}, "
+                         f"{lim[:40]}")
+        print(f"{name:<13} {sum(t.n for t in d):>8}  " + "  ".join(f"{c:<44}" for c in cells))
+
+
 def _demo() -> object:
     from truckdyn.demo import FRONT_DAMPER
 
@@ -76,6 +122,9 @@ def main() -> None:
 
         folder = Path(args[1])
         print(json.dumps(fit_times({c: read_damper_csv(folder / f"{c}.csv") for c in CASES})))
+        return
+    if args and args[0] == "--mr":
+        mr_fit_times(mr_data())
         return
     data = make_data()
     if args and args[0] == "--baseline-src":  # fit what the CSV round trip gives, as the base
@@ -108,6 +157,7 @@ def main() -> None:
         bk = f"{b['k1']:>10.3g}" if b else f"{'-':>10}"
         print(f"{name:<10} {row['samples']:>8} {row['time']:>5.2f} /{row['cpu']:>5.2f} "
               f"{row['k1']:>10.3g} {row['nrmse']:>7.2%} {bt} {bk}  {row['k1_identifiable']}")
+    mr_fit_times(mr_data())
 
 
 if __name__ == "__main__":
