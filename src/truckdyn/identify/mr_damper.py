@@ -64,6 +64,7 @@ from numba import njit
 from scipy.optimize import least_squares, nnls
 from scipy.stats import chi2
 
+from truckdyn import _jitcache
 from truckdyn.components.base import MAXSTATE
 from truckdyn.components.controlled import MRBingham, MRBoucWen, mr_bouc_wen_kernel_at
 from truckdyn.errors import InputError
@@ -77,6 +78,8 @@ from truckdyn.identify.identifiability import (
 )
 from truckdyn.identify.result import FitResult, nrmse
 from truckdyn.rig.damper_data import DamperTest
+
+_jitcache.refresh(__file__)  # the cached histories call the element kernel of another file
 
 MR_MODELS = ("mr-bingham", "mr-bouc-wen")
 BINGHAM_PARAMS = ("c0", "fy", "c0_i", "fy_i", "v0")
@@ -336,8 +339,10 @@ def _bingham_assess(model: _Bingham, q: np.ndarray, free: np.ndarray, r: np.ndar
     names = [n for n, f in zip(BINGHAM_PARAMS, free, strict=True) if f]
     j = model.jac(q)[:, free] / model.scale[free]
     vals = (q * model.scale)[free]
+    at_bound = [n for k, n in enumerate(BINGHAM_PARAMS)
+                if free[k] and q[k] >= model.hi[k] * (1.0 - 1e-6)]
     return assess(j, r, names, vals, limits=BINGHAM_LIMITS, segments=model.d.slices(),
-                  fixed_at_limit=at_limit)
+                  fixed_at_limit=at_limit, at_bound=at_bound)
 
 
 def _test_table(d: _MRData, pred: np.ndarray) -> list[dict[str, Any]]:
@@ -669,9 +674,10 @@ def _bw_assess(model: _BoucWen, th: np.ndarray, free: np.ndarray, r: np.ndarray,
     names = [n for n, f in zip(BW_PARAMS, free, strict=True) if f]
     j = model.jac(th, free) / model.dp_dtheta(th)[free]
     p = model.params(th)
-    ident = assess(j, r, names, [p[k] for k in names], limits=BW_LIMITS,
-                   segments=model.d.slices(), fixed_at_limit=at_limit)
-    return ident
+    at_bound = [n for k, n in enumerate(BW_PARAMS) if free[k] and n not in BW_LIMITS
+                and min(abs(th[k] - model.lo[k]), abs(th[k] - model.hi[k])) < 1e-6]
+    return assess(j, r, names, [p[k] for k in names], limits=BW_LIMITS,
+                  segments=model.d.slices(), fixed_at_limit=at_limit, at_bound=at_bound)
 
 
 def fit_mr(tests: list[DamperTest], source: str, model: str,
