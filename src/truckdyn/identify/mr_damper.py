@@ -674,8 +674,10 @@ def _bw_assess(model: _BoucWen, th: np.ndarray, free: np.ndarray, r: np.ndarray,
     names = [n for n, f in zip(BW_PARAMS, free, strict=True) if f]
     j = model.jac(th, free) / model.dp_dtheta(th)[free]
     p = model.params(th)
+    # (a linear parameter at 0 is at its physical limit, not at a search bound)
     at_bound = [n for k, n in enumerate(BW_PARAMS) if free[k] and n not in BW_LIMITS
-                and min(abs(th[k] - model.lo[k]), abs(th[k] - model.hi[k])) < 1e-6]
+                and (abs(th[k] - model.hi[k]) < 1e-6
+                     or (n in _BW_LOG and abs(th[k] - model.lo[k]) < 1e-6))]
     return assess(j, r, names, [p[k] for k in names], limits=BW_LIMITS,
                   segments=model.d.slices(), fixed_at_limit=at_limit, at_bound=at_bound)
 
