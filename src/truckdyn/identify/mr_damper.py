@@ -553,12 +553,27 @@ class _BoucWen:
         return np.column_stack(cols)
 
 
+def _subset(d: _MRData, per_current: int = 3) -> _MRData:
+    """At most ``per_current`` tests per current (the slowest, the median and the fastest by
+    peak speed) for the Bouc-Wen search; the data themselves when that is not much smaller."""
+    pick: list[DamperTest] = []
+    for cur in d.currents:
+        ts = sorted((t for t in d.tests if t.current == cur),
+                    key=lambda t: float(np.max(np.abs(t.velocity))))
+        idx = sorted({0, len(ts) // 2, len(ts) - 1}) if len(ts) > per_current else range(len(ts))
+        pick += [ts[i] for i in idx]
+    if 2 * len(pick) > len(d.tests):
+        return d
+    return _MRData(pick, d.source)
+
+
 def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) -> FitResult:
     warn: list[str] = []
     progress("stage 1/3: the Bingham fit (start)")
     bing = fit_bingham(d, lambda s: None)
     b = bing.params
-    model = _BoucWen(d, n)
+    work = _subset(d)
+    model = _BoucWen(work, n)
     # start: c0 ~ c_B, alpha z_max ~ f_B, z_max from v0 (module docstring), k1 from a regression
     amps = [t.amplitude for t in d.tests if t.is_sine] or [0.5 * float(np.ptp(d.x))]
     oms = [2 * math.pi * t.frequency for t in d.tests if t.is_sine] or [
@@ -592,7 +607,8 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
     th0 = best[1]
     model.set_nsub(th0)
     progress(f"stage 3/3: all {len(BW_PARAMS)} parameters (bounded least squares, "
-             f"{model.nsub} RK4 substeps per sample)")
+             f"{model.nsub} RK4 substeps per sample) on {len(work.tests)} of the "
+             f"{len(d.tests)} tests")
     free = np.ones(len(BW_PARAMS), dtype=bool)
     th, sol = model.solve(th0, free, 25)
     nsub = model.nsub
@@ -602,7 +618,7 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
     r = model.residual(th).copy()
     cost = float(r @ r)
     m = r.size
-    kappa = autocorrelation_factor(r, d.slices())
+    kappa = autocorrelation_factor(r, work.slices())
     limits_taken: list[str] = []
     ident = _bw_assess(model, th, free, r, limits_taken)
     for name in ("alpha_b", "c0_b", "c1_b"):
@@ -624,13 +640,13 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
             ident = _bw_assess(model, th, free, r, limits_taken)
     # the Bingham limit (c1 -> inf, z_max -> 0, k0, k1 -> 0): taken when the Bouc-Wen fit is not
     # significantly better (likelihood ratio, chi^2 with the difference of free parameters)
-    rb = (_bingham_force(bing.model, d) - d.f) * d.w  # type: ignore[arg-type]
+    rb = (_bingham_force(bing.model, work) - work.f) * work.w  # type: ignore[arg-type]
     cost_b = float(rb @ rb)
     dof = int(free.sum()) - sum(1 for f in bing.identifiability.flags.values()  # type: ignore
                                 if not f.at_limit)
     s2 = kappa * cost / max(m - int(free.sum()), 1)
     if cost_b - cost <= float(chi2.ppf(0.99, max(dof, 1))) * s2:
-        progress(f"likelihood ratio: the Bouc-Wen fit (NRMSE {nrmse(d.f, model.force(th)):.3%})"
+        progress(f"likelihood ratio: the Bouc-Wen fit (NRMSE {nrmse(work.f, model.force(th)):.3%})"
                  f" is not significantly better than its Bingham limit (NRMSE "
                  f"{bing.nrmse:.3%}); the fit falls back to the Bingham model")
         bing.warnings.insert(0, "mr-bouc-wen: data consistent with the Bingham limit of the "
@@ -639,9 +655,19 @@ def fit_bouc_wen(d: _MRData, progress: Callable[[str], None], n: float = 2.0) ->
         bing.extra["limits"] = ["the Bingham limit of the Bouc-Wen model",
                                 *bing.extra["limits"]]
         bing.extra["bouc_wen"] = {"params": model.params(th), "nrmse": nrmse(
-            d.f, model.force(th)), "evaluations": model.nfev}
+            work.f, model.force(th)), "evaluations": model.nfev, "tests": len(work.tests)}
         bing.extra["stages"] = {"evaluations": model.nfev, "substeps": model.nsub}
         return bing
+    if work is not d:  # polish on all the tests
+        progress(f"all {int(free.sum())} free parameters on all {len(d.tests)} tests")
+        full = _BoucWen(d, n)
+        full.nfev = model.nfev
+        th = np.clip(full.theta(model.params(th)), full.lo, full.hi)
+        full.set_nsub(th)
+        th, sol = full.solve(th, free, 4)
+        model = full
+        r = model.residual(th).copy()
+        ident = _bw_assess(model, th, free, r, limits_taken)
     params = model.params(th)
     for k in limits_taken:
         params[k] = 0.0
