@@ -36,7 +36,11 @@ and ``x0``. The start comes from the Bingham fit: at high velocity the Bouc-Wen 
 ``z_max = (A/(beta + gamma))^(1/n)`` from the Bingham transition speed ``v0`` (the relative
 displacement ``v0^2 / (2 a omega^2)`` after a reversal of a sine ``a sin(omega t)``), and a
 small grid over ``z_max`` and ``c1/c0`` picks the best; then bounded least squares (finite-
-difference Jacobian of the compiled histories). Sine tests start two periods before their record
+difference Jacobian of the compiled histories) and the limit tests on at most three tests per
+current (:func:`_subset`), then at most four iterations on all tests. Bounds from the data:
+``z_max`` at least a quarter of the travel in one sample interval at the largest speed (a
+sharper transition is the Bingham limit, see below), ``alpha z_max``, ``c0``, ``c1`` within the
+data's force and damping scales. Sine tests start two periods before their record
 from rest (``z = 0``, ``y`` the mean displacement; the first period of the record is run twice
 first), as the virtual rig settles them (:mod:`truckdyn.rig.damper`, ``settle_cycles = 2``);
 other tests at rest at their first sample. The internal displacement ``y`` has a slow mode (time
@@ -48,7 +52,10 @@ in :mod:`truckdyn.identify.damper`: :func:`~.identifiability.assess` (standard e
 by the residuals' autocorrelation time, correlations > 0.99, limits within two standard errors),
 then for every limit parameter not identified a refit at the limit and the likelihood-ratio
 test :func:`~.identifiability.limit_test`: the fit falls back to the limit model when the data
-are consistent with it (``extra["limits"]`` lists the limits taken). At the ideal-Bingham limit
+are consistent with it (``extra["limits"]`` lists the limits taken). The Bingham model is the
+Bouc-Wen's limit ``c1 -> inf``, ``z_max -> 0``, ``k0, k1 -> 0``: when the Bouc-Wen fit is not
+better than the Bingham fit by more than the ``chi^2`` 99 % quantile, the result is the
+Bingham fit (with a warning). At the ideal-Bingham limit
 the element handed over keeps the largest ``v0`` that the same test cannot tell from ``v0 = 0``
 (an explicit integrator needs a finite slope at rest).
 """
