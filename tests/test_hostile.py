@@ -30,8 +30,20 @@ from truckdyn.errors import ConvergenceError, InputError, TruckdynError
 HOSTILE = ["9**9**9 m/s", "2*3 m", "1 m^(1/2)", "1 m^2^3", "1 m**9**9", "1" * 5000 + " m",
            "nan", "inf", "-inf m", "1e999", "__import__('os').system('true') m", "1 m/",
            "1 )(", "(1+2) m", "1 m^99"]
-#: a hostile quantity must fail in well under a second (generous: a loaded CI machine)
-FAST_S = 1.0
+#: a hostile quantity must fail at once, not after an unbounded evaluation (``9**9**9`` would
+#: run for hours): measured after the unit machinery is loaded (:func:`_units_loaded`), with a
+#: bound that a loaded CI machine keeps and any unbounded evaluation breaks
+FAST_S = 3.0
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _units_loaded() -> None:
+    """Load pint's registry and the CSV readers once, outside the timed regions: their first
+    use costs about half a second of start-up, which is not what these tests time."""
+    from truckdyn.rig.leaf_spring import LeafSpringTest  # noqa: F401
+    from truckdyn.units import to_si
+
+    to_si("1 km/h", "m/s", "warm-up")
 
 
 def one_line_error(code: int, out: str, err: str, words: list[str]) -> str:
