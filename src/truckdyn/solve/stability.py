@@ -149,7 +149,7 @@ def stable_step(model: VehicleModel, dt: float = 4e-3, output_dt: float = 4e-3) 
     a 5 % margin here), and so does every element's fastest relaxation ``dt <= 2.78 tau``; a
     linearised friction spring on a light balance beam, for example, has a real mode of a few
     thousand 1/s and needs a step under a millisecond. ``dt = 4 ms`` keeps the run metrics of
-    the built-in nonlinear trucks within 0.05 % in RMS of a step eight times smaller and their
+    the built-in nonlinear trucks within 0.1 % in RMS of a step eight times smaller and their
     element forces within 0.5 % (BENCHMARKS.md).
     """
     import math
