@@ -25,8 +25,9 @@ analytic Jacobian. Bounds from the data: the coefficients at most 20 times the f
 reach, ``v0 <= 0.5 v_max``.
 
 **Bouc-Wen** (``"mr-bouc-wen"``, Spencer et al. 1997): the element's state equations are
-integrated by the compiled kernel itself (:func:`_bw_histories`, RK4 with the engine's
-kernel, substeps from the element's time constant) for every test at its current. The model
+integrated by the rig's compiled driver (:func:`_bw_histories` over
+:func:`truckdyn.rig.drive.drive_element`'s loop: RK4 with the engine's kernel, substeps from
+the element's time constant) for every test at its current. The model
 has an exact scale invariance (``z -> s z``, ``A -> A/s``, ``alpha -> s alpha``, ``gamma, beta
 -> s^(n-1) gamma, beta``): ``A`` is fixed at 1 (a normalisation, no loss of generality) and the
 exponent ``n`` is fixed (default 2, the paper's). Fitted: ``alpha_a, c0_a, c1_a, gamma, beta``
@@ -72,8 +73,9 @@ from scipy.optimize import least_squares, nnls
 from scipy.stats import chi2
 
 from truckdyn import _jitcache
+from truckdyn.components import registry
 from truckdyn.components.base import MAXSTATE
-from truckdyn.components.controlled import MRBingham, MRBoucWen, mr_bouc_wen_kernel_at
+from truckdyn.components.controlled import MRBingham, MRBoucWen
 from truckdyn.errors import InputError
 from truckdyn.identify.identifiability import (
     Identifiability,
@@ -85,8 +87,9 @@ from truckdyn.identify.identifiability import (
 )
 from truckdyn.identify.result import FitResult, nrmse
 from truckdyn.rig.damper_data import DamperTest
+from truckdyn.rig.drive import _drive
 
-_jitcache.refresh(__file__)  # the cached histories call the element kernel of another file
+_jitcache.refresh(__file__)  # the cached histories call the rig driver of another file
 
 MR_MODELS = ("mr-bingham", "mr-bouc-wen")
 BINGHAM_PARAMS = ("c0", "fy", "c0_i", "fy_i", "v0")
@@ -368,63 +371,45 @@ def _test_table(d: _MRData, pred: np.ndarray) -> list[dict[str, Any]]:
 # --------------------------------------------------------------------------------------------
 
 
+#: kernel code of the Bouc-Wen element (the rig driver's dispatch)
+_BW_KIND = registry.get("controlled", "mr-bouc-wen").kind
+
 #: periods of warm-up of a sine test before its record (from rest: z = 0, y = x)
 WARM_PERIODS = 2
 
 
 @njit(cache=True)
-def _bw_histories(rows: np.ndarray, t: np.ndarray, x: np.ndarray, v: np.ndarray,
+def _bw_histories(kind: int, rows: np.ndarray, t: np.ndarray, x: np.ndarray, v: np.ndarray,
                   offsets: np.ndarray, nwarm: np.ndarray, y0: np.ndarray, nsub: int,
                   warm: int, out: np.ndarray) -> None:
-    """Force histories of the Bouc-Wen element ``rows[k]`` (its packed row, ``lag = 0``) along
-    test ``k``'s record: RK4 with ``x, v`` linear inside each sample interval (as
-    :func:`truckdyn.rig.drive.drive_element`), ``nsub`` steps per interval; a test with
-    ``nwarm[k] > 1`` first runs its first ``nwarm[k]`` intervals (one period, sample
-    ``nwarm[k]`` at one period after the first) ``warm`` times from rest (``z = 0``,
-    ``y = y0[k]``)."""
-    s = np.zeros(MAXSTATE)
-    tmp = np.zeros(MAXSTATE)
-    k1 = np.zeros(MAXSTATE)
-    k2 = np.zeros(MAXSTATE)
-    k3 = np.zeros(MAXSTATE)
-    k4 = np.zeros(MAXSTATE)
+    """Force histories of the Bouc-Wen element ``rows[k]`` (its packed row, ``lag = 0``, kernel
+    code ``kind``) along test ``k``'s record, by the rig's driver
+    (:func:`truckdyn.rig.drive.drive_element`: RK4 with ``x, v`` linear inside each sample
+    interval, ``nsub`` steps per interval); a test with ``nwarm[k] > 1`` first runs its first
+    ``nwarm[k]`` intervals (one period, sample ``nwarm[k]`` at one period after the first)
+    ``warm`` times from rest (``z = 0``, ``y = y0[k]``)."""
+    ns = 3  # z, y and the command (constant: lag = 0)
+    s0 = np.zeros(MAXSTATE)
     for k in range(offsets.shape[0] - 1):
         a = offsets[k]
         b = offsets[k + 1]
-        s[0] = 0.0
-        s[1] = y0[k]
-        s[2] = rows[k, 0]
-        tmp[2] = s[2]
-        passes = warm + 1 if nwarm[k] > 1 else 1
-        for ps in range(passes):
-            rec = ps == passes - 1
-            last = b if rec else a + nwarm[k] + 1
-            if rec:
-                out[a] = mr_bouc_wen_kernel_at(rows, k, x[a], v[a], s, 0, k1)
-            for i in range(a, last - 1):
-                h = (t[i + 1] - t[i]) / nsub
-                dx = (x[i + 1] - x[i]) / nsub
-                dv = (v[i + 1] - v[i]) / nsub
-                for m in range(nsub):
-                    xa = x[i] + m * dx
-                    va = v[i] + m * dv
-                    mr_bouc_wen_kernel_at(rows, k, xa, va, s, 0, k1)
-                    for j in range(2):
-                        tmp[j] = s[j] + 0.5 * h * k1[j]
-                    mr_bouc_wen_kernel_at(rows, k, xa + 0.5 * dx, va + 0.5 * dv, tmp, 0, k2)
-                    for j in range(2):
-                        tmp[j] = s[j] + 0.5 * h * k2[j]
-                    mr_bouc_wen_kernel_at(rows, k, xa + 0.5 * dx, va + 0.5 * dv, tmp, 0, k3)
-                    for j in range(2):
-                        tmp[j] = s[j] + h * k3[j]
-                    mr_bouc_wen_kernel_at(rows, k, xa + dx, va + dv, tmp, 0, k4)
-                    for j in range(2):
-                        s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-                if rec:
-                    out[i + 1] = mr_bouc_wen_kernel_at(rows, k, x[i + 1], v[i + 1], s, 0, k1)
-            # (one period later: the phase of the record's start; the state is kept as it is,
-            # not shifted by x[a] - x[a + nwarm]: a noisy displacement there would leave an
-            # offset of y that the slow mode keeps for the whole test)
+        s0[0] = 0.0
+        s0[1] = y0[k]
+        s0[2] = rows[k, 0]
+        if nwarm[k] > 1:
+            m = nwarm[k] + 1
+            fw = np.empty(m)
+            sw = np.empty((m, ns))
+            for _ in range(warm):
+                _drive(kind, rows[k], ns, t[a:a + m], x[a:a + m], v[a:a + m], s0, nsub,
+                       False, fw, sw)
+                for j in range(ns):
+                    s0[j] = sw[m - 1, j]
+            # (one period later: the phase of the record's start; the state is kept as it
+            # is, not shifted by x[a] - x[a + nwarm]: a noisy displacement there would leave
+            # an offset of y that the slow mode keeps for the whole test)
+        _drive(kind, rows[k], ns, t[a:b], x[a:b], v[a:b], s0, nsub, False, out[a:b],
+               np.empty((b - a, ns)))
 
 
 class _BoucWen:
@@ -525,8 +510,8 @@ class _BoucWen:
         except InputError:
             self.out[:] = 1e30
             return self.out
-        _bw_histories(rows, d.t, d.x, d.v, d.offsets, self.nwarm, self.y0, self.nsub,
-                      WARM_PERIODS, self.out)
+        _bw_histories(_BW_KIND, rows, d.t, d.x, d.v, d.offsets, self.nwarm, self.y0,
+                      self.nsub, WARM_PERIODS, self.out)
         return self.out
 
     def residual(self, th: np.ndarray) -> np.ndarray:
