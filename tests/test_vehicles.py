@@ -438,11 +438,15 @@ def test_engine_step_loop_has_no_reference_counting() -> None:
                   engine.NO_MODAL_STEP, nstate, 1e-3, nsteps, 1, q, qd, st, z(0), z(0), wk, out)
     assert out.status[0] == engine.OK
     assert np.abs(out.q).max() < 1e-9 and np.abs(out.qdd).max() < 1e-9
-    # compiled afresh (the IR of a function loaded from numba's cache cannot be inspected)
+    # compiled afresh with the options the engine declares for it (the IR of a function loaded
+    # from numba's cache cannot be inspected): dropping the refcount-free option from its
+    # decorator brings the NRT calls back (the check on _rhs above shows that they appear)
     from numba import njit
 
+    opts = {k: v for k, v in engine._steps.targetoptions.items() if k != "nopython"}
+    assert opts.get("_nrt") is False
     sig = engine._steps.signatures[0]
-    f = njit(cache=False, fastmath=engine.FASTMATH, **engine.RHS_OPTIONS)(engine._steps.py_func)
+    f = njit(cache=False, **opts)(engine._steps.py_func)
     f.compile(sig)
     ir = f.inspect_llvm(sig)
     assert "NRT_incref" not in ir and "NRT_decref" not in ir
