@@ -68,7 +68,7 @@ def main() -> None:
 
         run()
         args, _kw = capture_engine_call(m, run)
-        vm, _ctl, rd, _sd, _ms, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
+        vm, _ctl, rd, _sd, _ms, _xs, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
         mod = specialise(m)
         sargs = (vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0)
         out_s = fresh_outputs(out)

@@ -429,13 +429,12 @@ def test_engine_step_loop_has_no_reference_counting() -> None:
     st[:nstate] = m.s_static
     nsteps = 20
     z = np.zeros
-    wk = engine.Work(z(n + 1), z((4, n + 1)), z((4, n + 1)), z(ns), z((4, ns)), z(0), z(0), z(0),
-                     z((4, 0)), z((4, 0)), z(0), z((nc, 0)), z((nc, 0)), z(nc, dtype=np.int64),
-                     z(nc), z(nc), z(ne), z(ne), z(ne))
+    wk = engine.make_work(n, ns, ne, nc, 0, 0)
     out = engine.make_outputs(nsteps + 1, n, ne, nc)
     q, qd = z(n + 1), z(n + 1)
     engine._steps(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
-                  engine.NO_MODAL_STEP, nstate, 1e-3, nsteps, 1, q, qd, st, z(0), z(0), wk, out)
+                  engine.NO_MODAL_STEP, engine.RK4_STEP, nstate, 1e-3, nsteps, 1, q, qd, st,
+                  z(0), z(0), wk, out)
     assert out.status[0] == engine.OK
     assert np.abs(out.q).max() < 1e-9 and np.abs(out.qdd).max() < 1e-9
     # compiled afresh with the options the engine declares for it (the IR of a function loaded

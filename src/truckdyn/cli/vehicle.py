@@ -69,6 +69,11 @@ def simulate_cmd(
     output_dt: str = typer.Option(None, "--output-dt",
                                   help="Recording interval, a multiple of the step (default "
                                        "4 ms). " + plain("s")),
+    scheme: str = typer.Option("rk4", "--scheme",
+                               help="Integrator: 'rk4' (classical Runge-Kutta) or "
+                                    "'exponential' (ETDRK4, the fast modes and relaxing "
+                                    "element states exact: stable at 8 ms; with --dt auto, "
+                                    "steps up to 8 ms)."),
     float32: bool = typer.Option(False, "--float32",
                                  help="Record the histories in single precision (half the "
                                       "memory; the integration stays in double)."),
@@ -118,6 +123,9 @@ def simulate_cmd(
         road = "flat" if structures else "C"
     dur, dist = (None, None) if (structures and duration is None and distance is None) else \
         check_length(duration, distance, "--duration", "--distance")
+    from truckdyn.solve.stiff import check_scheme
+
+    scheme = check_scheme(scheme, "--scheme")
     auto = is_auto(dt)
     step = None if auto else check_step(dt, "--dt")
     out_dt = None
@@ -157,7 +165,12 @@ def simulate_cmd(
             prof = prof.shifted(x_start - (max(offs) - min(offs)))
     # without --out only the metrics are printed: the run stays a RunRecord (no xarray import)
     extra["as_record"] = out is None
+    extra["scheme"] = scheme
     if auto:
+        from truckdyn.solve.auto_step import EXP_DT_MAX
+
+        if scheme == "exponential":
+            extra["dt_max"] = EXP_DT_MAX
         ds = simulate_auto(model, prof, speed_arg, output_dt=out_dt, duration=dur,
                            distance=dist, seed=seed, output_dtype=dtype,
                            on_retry=lambda msg: print(f"--dt auto: {msg}", file=sys.stderr),
@@ -174,7 +187,8 @@ def simulate_cmd(
         np.mean(np.gradient(ds["position"].values, ds["time"].values)))
     result = {"vehicle": model.name, "speed_m_s": mean_speed,
               "duration_s": float(ds.time[-1]), "dt_s": float(ds.attrs["dt_s"]),
-              "output_dt_s": float(ds.attrs["output_dt_s"]), "seed": seed, "metrics": metrics}
+              "output_dt_s": float(ds.attrs["output_dt_s"]), "scheme": scheme, "seed": seed,
+              "metrics": metrics}
     if json_out:
         print(json.dumps(result))
     else:

@@ -21,6 +21,8 @@ from truckdyn.solve.run_args import DEFAULT_OUTPUT_DT, check_output_dt, check_st
 
 #: largest step of ``auto`` (s)
 DT_MAX = 4e-3
+#: largest step of ``auto`` with the exponential scheme (s)
+EXP_DT_MAX = 8e-3
 #: how often a diverged run is retried with half the step
 MAX_HALVINGS = 3
 
@@ -30,14 +32,15 @@ def is_auto(dt: Any) -> bool:
     return isinstance(dt, str) and dt.strip().lower() == "auto"
 
 
-def auto_step(model: Any, dt_max: float = DT_MAX, output_dt: float | None = None) -> float:
+def auto_step(model: Any, dt_max: float = DT_MAX, output_dt: float | None = None,
+              scheme: str = "rk4") -> float:
     """The largest stable step up to ``dt_max`` that divides the recording interval."""
     from truckdyn.solve.stability import stable_step
 
     if model.x_static is None:
         model.equilibrium()
     out = DEFAULT_OUTPUT_DT if output_dt is None else float(output_dt)
-    return stable_step(model, min(dt_max, out), out)
+    return stable_step(model, min(dt_max, out), out, scheme)
 
 
 def simulate_auto(model: Any, profile: Any, speed: Any, *, dt_max: float = DT_MAX,
@@ -64,7 +67,8 @@ def simulate_auto(model: Any, profile: Any, speed: Any, *, dt_max: float = DT_MA
         else max(DEFAULT_OUTPUT_DT, dt_max)
     if int(max_halvings) < 0:
         raise ValueError("max_halvings must be >= 0")
-    first = dt = float(dt_first) if dt_first is not None else auto_step(model, dt_max, out)
+    first = dt = float(dt_first) if dt_first is not None else auto_step(
+        model, dt_max, out, kw.get("scheme", "rk4"))
     tried: list[float] = []
     for attempt in range(int(max_halvings) + 1):
         tried.append(dt)
@@ -87,4 +91,4 @@ def simulate_auto(model: Any, profile: Any, speed: Any, *, dt_max: float = DT_MA
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-__all__ = ["DT_MAX", "MAX_HALVINGS", "auto_step", "is_auto", "simulate_auto"]
+__all__ = ["DT_MAX", "EXP_DT_MAX", "MAX_HALVINGS", "auto_step", "is_auto", "simulate_auto"]

@@ -47,7 +47,7 @@ from truckdyn import _jitcache
 from truckdyn.components.base import MAXSTATE
 from truckdyn.components.kernels import NO_NRT, element_eval_at
 from truckdyn.control.kernels import ControlData, continuous_commands, sampled_commands
-from truckdyn.solve.etd import ModalStep, no_modal_step
+from truckdyn.solve.etd import ModalStep, StiffStep, no_modal_step, phi123, stiff_step
 from truckdyn.structure.data import StructureData, empty_structure_data
 from truckdyn.structure.kernels import foundation_forces, shapes_at
 
@@ -133,6 +133,8 @@ def still_road(nc: int, nsteps: int) -> RoadData:
 
 NO_STRUCTURE = empty_structure_data()
 NO_MODAL_STEP = no_modal_step()
+#: the classical RK4 for every coordinate and element state
+RK4_STEP = stiff_step(0, 1.0)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
@@ -226,7 +228,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
 
 @njit(cache=True, fastmath=FASTMATH)
 def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-              ms: ModalStep, nstate: int, s_init: np.ndarray, dt: float, nsteps: int,
+              ms: ModalStep, xs: StiffStep, nstate: int, s_init: np.ndarray, dt: float, nsteps: int,
               rec_every: int, q_init: np.ndarray, qd_init: np.ndarray, out: Outputs) -> None:
     """Integrate ``nsteps`` steps; record every ``rec_every`` steps (see module docstring).
 
@@ -257,12 +259,8 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     qd[:n] = qd_init
     st = np.zeros(ns)
     st[:nstate] = s_init[:nstate]
-    wk = Work(np.zeros(n + 1), np.zeros((4, n + 1)), np.zeros((4, n + 1)), np.zeros(ns),
-              np.zeros((4, ns)), np.zeros(nm), np.zeros(nm), np.zeros(nm), np.zeros((4, nm)),
-              np.zeros((4, nm)), np.zeros(nm), np.zeros((nin, nm)), np.zeros((nin, nm)),
-              np.zeros(nin, dtype=np.int64), np.zeros(nin), np.zeros(nin), np.empty(ne),
-              np.empty(ne), np.empty(ne))
-    _steps(vm, ctl, rd, sd, ms, nstate, dt, nsteps, rec_every, q, qd, st,
+    wk = make_work(n, ns, ne, nin, nm, xs.lam.shape[0])
+    _steps(vm, ctl, rd, sd, ms, xs, nstate, dt, nsteps, rec_every, q, qd, st,
            np.zeros(nm), np.zeros(nm), wk, out)
 
 
@@ -288,15 +286,217 @@ class Work(NamedTuple):
     xe: np.ndarray  # (ne,) element deflections, forces, rates at the stage
     fe: np.ndarray
     ve: np.ndarray
+    lam: np.ndarray  # (ns,) the states' frozen diagonal Jacobian over the step (0: by RK4)
+    sco: np.ndarray  # (6, ns) their ETDRK4 coefficients E, E2, Q, f1, f2, f3
+    sa: np.ndarray  # (ns,) their stage a
+    sn: np.ndarray  # (4, ns) their remainders N = s' - lam s at the stages
+    dsx: np.ndarray  # (ns,) rates of a perturbed state (the finite difference)
+    pu: np.ndarray  # (4, r) complex: the fast modes' coefficients of the stage states
+    pf: np.ndarray  # (4, r) complex: ... of their rates
+    cr: np.ndarray  # (r,) complex: a stage's correction
+    c1: np.ndarray  # (r,) complex: stage 1's correction
+
+
+@njit(cache=True)
+def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int) -> Work:
+    """Zeroed work arrays of :func:`_steps` (``n`` coordinates, ``ns`` state slots, ``ne``
+    elements, ``nin`` road contacts, ``nm`` structure modes, ``nr`` fast modes)."""
+    return Work(np.zeros(n + 1), np.zeros((4, n + 1)), np.zeros((4, n + 1)), np.zeros(ns),
+                np.zeros((4, ns)), np.zeros(nm), np.zeros(nm), np.zeros(nm), np.zeros((4, nm)),
+                np.zeros((4, nm)), np.zeros(nm), np.zeros((nin, nm)), np.zeros((nin, nm)),
+                np.zeros(nin, dtype=np.int64), np.zeros(nin), np.zeros(nin), np.empty(ne),
+                np.empty(ne), np.empty(ne), np.zeros(ns), np.zeros((6, ns)), np.zeros(ns),
+                np.zeros((4, ns)), np.zeros(ns), np.zeros((4, nr), np.complex128),
+                np.zeros((4, nr), np.complex128), np.zeros(nr, np.complex128),
+                np.zeros(nr, np.complex128))
 
 
 #: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
 _C = (0.0, 0.5, 0.5, 1.0)
 
 
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _project(xs: StiffStep, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+             out: np.ndarray) -> None:
+    """``out = W (a, b, c)``: the fast modes' coefficients of a vector whose coordinate, rate
+    and state parts are ``a``, ``b``, ``c`` (``W`` by its nonzeros, sorted by part)."""
+    for i in range(out.shape[0]):
+        out[i] = 0j
+    o = xs.wo
+    for t in range(o[0], o[1]):
+        out[xs.wi[t]] += xs.wv[t] * a[xs.wj[t]]
+    for t in range(o[1], o[2]):
+        out[xs.wi[t]] += xs.wv[t] * b[xs.wj[t]]
+    for t in range(o[2], o[3]):
+        out[xs.wi[t]] += xs.wv[t] * c[xs.wj[t]]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _correct(xs: StiffStep, cr: np.ndarray, a: np.ndarray, b: np.ndarray,
+             c: np.ndarray) -> None:
+    """``(a, b, c) += Re(V cr)`` (``V`` by its nonzeros, sorted by part; a conjugate pair of
+    modes is stored once, its column doubled)."""
+    o = xs.vo
+    for t in range(o[0], o[1]):
+        a[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
+    for t in range(o[1], o[2]):
+        b[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
+    for t in range(o[2], o[3]):
+        c[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _exp_stage(k: int, h: float, xs: StiffStep, st: np.ndarray, qt: np.ndarray,
+               vs: np.ndarray, stt: np.ndarray, wk: Work) -> None:
+    """Stage ``k`` (1-3) of ETDRK4 (``a = E2 u + Q N(u)``, ``b = E2 u + Q N(a)``, ``c = E2 a +
+    Q (2 N(b) - N(u))``) on top of RK4's stage, already formed: with ``L = V Lam W``, ``E2 = I
+    + V dE2 W``, ``Q = h/2 + V dQ W`` and ``N = f - L u``, the block's stage is RK4's plus
+    ``Re(V c_k)``, ``c_1 = dE2 u0 - h/2 Lam u0 + dQ N0``, ``c_2 = dE2 u0 - h/2 Lam u1 + dQ N1``,
+    ``c_3 = c_1 + dE2 u1 - h/2 Lam (2 u2 - u0) + dQ (2 N2 - N0)`` (hats: the modes'
+    coefficients, ``Nk = fk - Lam uk``); the diagonal states take their scalar ETDRK4 value."""
+    r = xs.lam.shape[0]
+    if r > 0:
+        pu = wk.pu
+        pf = wk.pf
+        cr = wk.cr
+        hh = 0.5 * h
+        for i in range(r):
+            lm = xs.lam[i]
+            n0 = pf[0, i] - lm * pu[0, i]
+            if k == 1:
+                c = xs.dE2[i] * pu[0, i] - hh * lm * pu[0, i] + xs.dQ[i] * n0
+                wk.c1[i] = c
+            elif k == 2:
+                n1 = pf[1, i] - lm * pu[1, i]
+                c = xs.dE2[i] * pu[0, i] - hh * lm * pu[1, i] + xs.dQ[i] * n1
+            else:
+                n2 = pf[2, i] - lm * pu[2, i]
+                c = (wk.c1[i] + xs.dE2[i] * pu[1, i] - hh * lm * (2.0 * pu[2, i] - pu[0, i])
+                     + xs.dQ[i] * (2.0 * n2 - n0))
+            cr[i] = c
+        _correct(xs, cr, qt, vs[k], stt)
+        ck = _C[k] * h  # the stage's coefficients: W (u0 + c_k h f_(k-1)) + c
+        for i in range(r):
+            pu[k, i] = pu[0, i] + ck * pf[k - 1, i] + cr[i]
+    sco = wk.sco
+    sn = wk.sn
+    for t in range(xs.didx.shape[0]):
+        j = xs.didx[t]
+        if wk.lam[j] != 0.0:
+            if k < 3:
+                stt[j] = sco[1, j] * st[j] + sco[2, j] * sn[k - 1, j]
+            else:
+                stt[j] = sco[1, j] * wk.sa[j] + sco[2, j] * (2.0 * sn[2, j] - sn[0, j])
+            if k == 1:
+                wk.sa[j] = stt[j]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _exp_after_rhs(k: int, xs: StiffStep, qt: np.ndarray, v: np.ndarray, a: np.ndarray,
+                   stt: np.ndarray, ds: np.ndarray, wk: Work) -> None:
+    """After the right-hand side of stage ``k``: the modes' coefficients of the rate (and at
+    stage 0 of the state; those of the later stages follow from them, :func:`_exp_stage`),
+    and the diagonal states' remainders ``s' - lam s``."""
+    if xs.lam.shape[0] > 0:
+        if k == 0:
+            _project(xs, qt, v, stt, wk.pu[0])
+        _project(xs, v, a, ds, wk.pf[k])
+    for t in range(xs.didx.shape[0]):
+        j = xs.didx[t]
+        wk.sn[k, j] = ds[j] - wk.lam[j] * stt[j]
+
+
+@njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
+def _state_jacobian(vm: EngineModel, xs: StiffStep, h: float, st: np.ndarray, ds: np.ndarray,
+                    xe: np.ndarray, ve: np.ndarray, wk: Work) -> None:
+    """The diagonal ``lam_j = d s_j' / d s_j`` of every diagonal state at the step's start (one
+    forward difference, at the element's deflection and rate of stage 1) and its ETDRK4
+    coefficients for ``z = lam_j h``. Where it is not negative (a Besinger damper's state on
+    the plateau of its law, where the damper speed stays at the knee whatever the force) the
+    slope at the explicit Euler end state ``s + h s'`` is taken instead, so that a step that
+    leaves the plateau into the stiff blow-off branch is not integrated by RK4; where that is
+    not negative either, ``lam_j = 0`` (RK4)."""
+    sco = wk.sco
+    dsx = wk.dsx
+    for t in range(xs.didx.shape[0]):
+        j = xs.didx[t]
+        e = xs.del_[t]
+        o = vm.soff[e]
+        s0 = st[j]
+        d = 1e-7 * (abs(s0) + h * abs(ds[j])) + 1e-14
+        st[j] = s0 + d
+        element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
+        st[j] = s0
+        lam = (dsx[j] - ds[j]) / d
+        if not lam < 0.0:  # e.g. on a plateau of its law: the slope at Euler's end state
+            sp = s0 + h * ds[j]
+            st[j] = sp
+            element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
+            b = dsx[j]
+            dp = 1e-7 * (abs(sp) + h * abs(b)) + 1e-14
+            st[j] = sp + dp
+            element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
+            st[j] = s0
+            lam = (dsx[j] - b) / dp
+        if not lam < 0.0:
+            wk.lam[j] = 0.0
+            continue
+        wk.lam[j] = lam
+        z = lam * h
+        ez, p1, p2, p3 = phi123(z)
+        ez2, q1, _, _ = phi123(0.5 * z)
+        sco[0, j] = ez
+        sco[1, j] = ez2
+        sco[2, j] = 0.5 * h * q1
+        sco[3, j] = h * (p1 - 3.0 * p2 + 4.0 * p3)
+        sco[4, j] = h * (p2 - 2.0 * p3)
+        sco[5, j] = h * (-p2 + 4.0 * p3)
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _exp_update(h: float, xs: StiffStep, q: np.ndarray, qd: np.ndarray, st: np.ndarray,
+                wk: Work) -> None:
+    """The step's end on top of RK4's: ETDRK4's ``u+ = E u + f1 N0 + 2 f2 (N1 + N2) + f3 N3``
+    is RK4's update plus ``Re(V c)``, ``c = dE u0 - h/6 Lam (u0 + 2 u1 + 2 u2 + u3) + dF1 N0 +
+    2 dF2 (N1 + N2) + dF3 N3``; the diagonal states take their scalar ETDRK4 value."""
+    r = xs.lam.shape[0]
+    if r > 0:
+        pu = wk.pu
+        pf = wk.pf
+        cr = wk.cr
+        h6 = h / 6.0
+        for i in range(r):
+            lm = xs.lam[i]
+            n0 = pf[0, i] - lm * pu[0, i]
+            n1 = pf[1, i] - lm * pu[1, i]
+            n2 = pf[2, i] - lm * pu[2, i]
+            n3 = pf[3, i] - lm * pu[3, i]
+            cr[i] = (xs.dE[i] * pu[0, i]
+                     - h6 * lm * (pu[0, i] + 2.0 * pu[1, i] + 2.0 * pu[2, i] + pu[3, i])
+                     + xs.dF1[i] * n0 + 2.0 * xs.dF2[i] * (n1 + n2) + xs.dF3[i] * n3)
+        _correct(xs, cr, q, qd, st)
+    for t in range(xs.didx.shape[0]):
+        j = xs.didx[t]
+        if wk.lam[j] != 0.0:
+            st[j] = wk.sa[j]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def _exp_diagonal_end(xs: StiffStep, st: np.ndarray, wk: Work) -> None:
+    """The diagonal states' ETDRK4 value at the step's end, into ``wk.sa`` (their stage a is
+    no longer needed; :func:`_exp_update` copies it after RK4's update)."""
+    sco = wk.sco
+    sn = wk.sn
+    for t in range(xs.didx.shape[0]):
+        j = xs.didx[t]
+        if wk.lam[j] != 0.0:
+            wk.sa[j] = (sco[0, j] * st[j] + sco[3, j] * sn[0, j]
+                        + sco[4, j] * 2.0 * (sn[1, j] + sn[2, j]) + sco[5, j] * sn[3, j])
+
+
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-           ms: ModalStep, nstate: int, dt: float, nsteps: int, rec_every: int, q: np.ndarray,
+           ms: ModalStep, xs: StiffStep, nstate: int, dt: float, nsteps: int, rec_every: int, q: np.ndarray,
            qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray, wk: Work,
            out: Outputs) -> None:
     """The step loop of :func:`integrate`: the four RK4 stages in one loop around one inlined
@@ -349,6 +549,8 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                     vs[k, j] = qd[j] + c * acc[k - 1, j]
                 for j in range(nstate):
                     stt[j] = st[j] + c * dst[k - 1, j]
+                if xs.on != 0:
+                    _exp_stage(k, h, xs, st, qt, vs, stt, wk)
                 for m in range(nm):
                     if ms.etd[m] != 0:
                         if k < 3:  # a = E2 u + q N(u);  b = E2 u + q N(a)
@@ -369,6 +571,10 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                         wk.etad_a[m] = ev[1, m]
             _rhs(qt, vs[k], stt, et, ev[k], hk, vm, cc, cv, rd, sd, zr, wk.zrd, wk.phi,
                  wk.dphi, wk.on, wk.gen, acc[k], dst[k], ea[k], xe, fe, ve)
+            if xs.on != 0:
+                if k == 0 and xs.sflag != 0:
+                    _state_jacobian(vm, xs, h, stt, dst[0], xe, ve, wk)
+                _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], wk)
             if k == 0 and step % rec_every == 0:
                 bad = -1
                 for e in range(ne):
@@ -412,11 +618,15 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                 rec += 1
             if step == nsteps:
                 return
+        if xs.on != 0:
+            _exp_diagonal_end(xs, st, wk)
         for j in range(n):
             q[j] += h / 6.0 * (vs[0, j] + 2.0 * vs[1, j] + 2.0 * vs[2, j] + vs[3, j])
             qd[j] += h / 6.0 * (acc[0, j] + 2.0 * acc[1, j] + 2.0 * acc[2, j] + acc[3, j])
         for j in range(nstate):
             st[j] += h / 6.0 * (dst[0, j] + 2.0 * dst[1, j] + 2.0 * dst[2, j] + dst[3, j])
+        if xs.on != 0:
+            _exp_update(h, xs, q, qd, st, wk)
         for m in range(nm):
             if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
                 gab = 2.0 * (ea[1, m] + ea[2, m])

@@ -31,6 +31,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 
 class ModalStep(NamedTuple):
@@ -131,3 +132,115 @@ def modal_step(omega: np.ndarray, zeta: np.ndarray, h: float,
 def no_modal_step() -> ModalStep:
     """No modes."""
     return modal_step(np.zeros(0), np.zeros(0), 1.0)
+
+
+class StiffStep(NamedTuple):
+    """Exponential (ETDRK4) treatment of a vehicle's fast modes and relaxing element states.
+
+    ``on`` is 0 for the classical RK4 of every coordinate and state (the other fields are then
+    empty). Otherwise the vector ``u = (q, q', s)`` goes by ETDRK4 with the linear part ``L = V
+    Lam W`` restricted to ``r`` fast eigenmodes (``Lam`` = ``lam``, ``V`` right and ``W`` left
+    eigenvectors, ``W V = I``): every matrix function is its value at 0 times the identity
+    plus a rank-``r`` correction, ``phi(L h) = phi(0) + V (phi(Lam h) - phi(0)) W``, and the
+    scheme is RK4 plus ``Re(V c)`` with ``c`` from the modes' coefficients (``dE = exp(Lam h)
+    - 1``, ``dE2 = exp(Lam h/2) - 1``, ``dQ = h/2 (phi1(Lam h/2) - 1)``, ``dF1 = h (phi1 - 3
+    phi2 + 4 phi3)(Lam h) - h/6``, ``dF2 = h (phi2 - 2 phi3) - h/6``, ``dF3 = h (4 phi3 -
+    phi2) - h/6``). ``V`` and ``W`` are stored by their nonzeros: entry ``t`` of ``W`` is
+    ``wv[t]`` in row (mode) ``wi[t]``, column ``wj[t]`` of part 0 (``q``) for ``t`` in
+    ``wo[0]:wo[1]``, of part 1 (``q'``) up to ``wo[2]``, of part 2 (``s``) up to ``wo[3]``;
+    the same for ``V`` (``vi`` the mode). A conjugate pair of modes is kept once, its column
+    of ``V`` doubled (the pair's correction is twice the real part of one's). The element states ``didx`` (of elements
+    ``del_``) go instead by ETDRK4 with the diagonal of their Jacobian frozen over the step
+    (``lam_j = d s_j' / d s_j`` by a finite difference at the step's start; RK4 where it is not
+    negative); ``sflag`` is 1 when there are any.
+    """
+
+    on: int
+    lam: np.ndarray  # (r,) complex, 1/s
+    dE: np.ndarray  # (r,) complex
+    dE2: np.ndarray
+    dQ: np.ndarray
+    dF1: np.ndarray
+    dF2: np.ndarray
+    dF3: np.ndarray
+    wi: np.ndarray  # int64
+    wj: np.ndarray  # int64
+    wo: np.ndarray  # (4,) int64: where the parts start and end
+    wv: np.ndarray  # complex
+    vi: np.ndarray
+    vj: np.ndarray
+    vo: np.ndarray
+    vv: np.ndarray
+    sflag: int
+    didx: np.ndarray  # (nd,) int64
+    del_: np.ndarray  # (nd,) int64
+
+
+def _nonzeros(m: np.ndarray, n: int, rows_are_modes: bool,
+              rtol: float = 1e-13) -> tuple[np.ndarray, ...]:
+    """The entries of ``m`` above ``rtol`` of their mode's largest, sorted by part (``q``,
+    ``q'``, ``s``), as (mode, index in its part, where the parts start, value)."""
+    a = m if rows_are_modes else m.T
+    keep = np.abs(a) > rtol * np.abs(a).max(axis=1, initial=0.0)[:, None]
+    mode, col = np.nonzero(keep)
+    part = np.where(col < n, 0, np.where(col < 2 * n, 1, 2))
+    order = np.lexsort((mode, col, part))
+    mode, col, part = mode[order], col[order], part[order]
+    idx = col - np.where(part == 0, 0, np.where(part == 1, n, 2 * n))
+    offs = np.searchsorted(part, [0, 1, 2, 3]).astype(np.int64)
+    return (mode.astype(np.int64), idx.astype(np.int64), offs,
+            np.ascontiguousarray(a[mode, col], dtype=complex))
+
+
+def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | None = None,
+               w: np.ndarray | None = None, diag_states: np.ndarray | None = None,
+               diag_elements: np.ndarray | None = None) -> StiffStep:
+    """The :class:`StiffStep` of a model with ``n`` coordinates for the step ``h``: the fast
+    modes ``lam`` (r,) with right eigenvectors ``v`` (2n + ns, r) and left ``w`` (r, 2n + ns),
+    ``w v = I``, and the diagonal states (indices ``diag_states`` of elements
+    ``diag_elements``); off (the classical RK4) with neither."""
+    lam = np.zeros(0, dtype=complex) if lam is None else np.asarray(lam, dtype=complex)
+    r = lam.size
+    didx = np.zeros(0, np.int64) if diag_states is None else np.asarray(diag_states, np.int64)
+    delm = np.zeros(0, np.int64) if diag_elements is None else np.asarray(diag_elements,
+                                                                            np.int64)
+    if r:
+        wi, wj, wp, wv = _nonzeros(np.asarray(w, dtype=complex), n, True)
+        vi, vj, vp, vv = _nonzeros(np.asarray(v, dtype=complex), n, False)
+    else:
+        wi = wj = vi = vj = np.zeros(0, np.int64)
+        wp = vp = np.zeros(4, np.int64)
+        wv = vv = np.zeros(0, complex)
+    z = lam * h
+    e1, p1, p2, p3 = (phi(k, z) for k in range(4))
+    e_half, q1 = phi(0, 0.5 * z), phi(1, 0.5 * z)
+    sixth = h / 6.0
+
+    def c(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(x, dtype=complex)
+
+    return StiffStep(int(r > 0 or didx.size > 0), c(lam), c(e1 - 1.0), c(e_half - 1.0),
+                     c(0.5 * h * (q1 - 1.0)), c(h * (p1 - 3.0 * p2 + 4.0 * p3) - sixth),
+                     c(h * (p2 - 2.0 * p3) - sixth), c(h * (-p2 + 4.0 * p3) - sixth),
+                     wi, wj, wp, wv, vi, vj, vp, vv, int(didx.size > 0),
+                     np.ascontiguousarray(didx), np.ascontiguousarray(delm))
+
+
+@njit(cache=True, inline="always")
+def phi123(z: float) -> tuple[float, float, float, float]:
+    """``(exp z, phi1, phi2, phi3)`` of a real ``z``: ``phi3`` by its series for ``|z| < 1``
+    and the others by the upward recurrence ``phi_(k-1) = z phi_k + 1/(k-1)!``; beyond, the
+    downward ``phi_k = (phi_(k-1) - 1/(k-1)!) / z`` from ``exp z`` (at most a few ulps lost)."""
+    if abs(z) < 1.0:
+        term = 1.0 / 6.0
+        p3 = term
+        for j in range(1, 20):
+            term *= z / (j + 3)
+            p3 += term
+        p2 = z * p3 + 0.5
+        p1 = z * p2 + 1.0
+        return z * p1 + 1.0, p1, p2, p3
+    ez = math.exp(z)
+    p1 = (ez - 1.0) / z
+    p2 = (p1 - 1.0) / z
+    return ez, p1, p2, (p2 - 0.5) / z

@@ -212,7 +212,8 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
              duration: float | None = None, distance: float | None = None, dt: float = 1e-3,
              output_dt: float | None = None, check_dt: bool = True, seed: int | None = None,
              output_dtype: str = "float64", structure: Any = None, start: float | None = None,
-             lateral: float = 0.0, as_record: bool = False) -> xr.Dataset | RunRecord:
+             lateral: float = 0.0, as_record: bool = False,
+             scheme: str = "rk4") -> xr.Dataset | RunRecord:
     """Simulate ``model`` driving over ``profile`` (a :class:`truckdyn.road.RoadProfile`).
 
     Parameters
@@ -233,26 +234,34 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     lateral : the vehicle's lateral position (m, left positive) on the road.
     as_record : return the same variables as a :class:`~truckdyn.solve.record.RunRecord`
         (numpy arrays, no xarray import; ``.to_dataset()`` gives the dataset).
+    scheme : ``"rk4"`` (default: the classical fourth-order Runge-Kutta method) or
+        ``"exponential"``: ETDRK4 with the fast modes and the relaxing element states in its
+        exact linear part (:mod:`truckdyn.solve.stiff`), stable at steps that RK4 refuses
+        (8 ms and more for the built-in trucks; accuracy in ``BENCHMARKS.md``).
 
-    dt : also ``"auto"``: the largest stable step up to 4 ms (vehicle and structures), halved
-        and retried when the run diverges (:func:`truckdyn.solve.auto_step.simulate_auto`).
+    dt : also ``"auto"``: the largest stable step up to 4 ms (8 ms with the exponential
+        scheme; vehicle and structures), halved and retried when the run diverges
+        (:func:`truckdyn.solve.auto_step.simulate_auto`).
 
     Returns an :class:`xarray.Dataset` over ``time`` (see ``docs/user-guide.md`` for variables).
     """
-    from truckdyn.solve.auto_step import DT_MAX, is_auto, simulate_auto
+    from truckdyn.solve.auto_step import DT_MAX, EXP_DT_MAX, is_auto, simulate_auto
     from truckdyn.solve.run_args import normalize_run_args
     from truckdyn.units import to_si
 
+    from truckdyn.solve.stiff import check_scheme
+
+    scheme = check_scheme(scheme)
     structures = _structures(structure)
     if is_auto(dt):
-        dt_max = DT_MAX
+        dt_max = DT_MAX if scheme == "rk4" else EXP_DT_MAX
         if structures:
             dt_max = min(dt_max, 0.95 * _structure_step(structures, [model]))
         return simulate_auto(model, profile, speed, dt_max=dt_max, output_dt=output_dt,
                              duration=duration, distance=distance, check_dt=check_dt,
                              seed=seed, output_dtype=output_dtype, simulate=simulate,
                              structure=structures or None, start=start, lateral=lateral,
-                             as_record=as_record)
+                             as_record=as_record, scheme=scheme)
     profile, speed, duration, distance, dt, output_dt, output_dtype = normalize_run_args(
         profile, speed, duration, distance, dt, output_dt, output_dtype, model=model,
         flat_ok=bool(structures)).astuple()
@@ -262,14 +271,14 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     return simulate_vehicles([VehicleRun(model, speed, start, lateral)], profile,
                              duration=duration, distance=distance, dt=dt, output_dt=output_dt,
                              check_dt=check_dt, seed=seed, output_dtype=output_dtype,
-                             structure=structures, as_record=as_record)[0]
+                             structure=structures, as_record=as_record, scheme=scheme)[0]
 
 
 def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float | None = None,
                       distance: float | None = None, dt: float = 1e-3,
                       output_dt: float | None = None, check_dt: bool = True,
                       seed: int | None = None, output_dtype: str = "float64",
-                      structure: Any = None, as_record: bool = False
+                      structure: Any = None, as_record: bool = False, scheme: str = "rk4"
                       ) -> list[xr.Dataset] | list[RunRecord]:
     """Simulate several vehicles on one road (and its structures) in one run.
 
@@ -279,6 +288,9 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     dataset (``as_record``: :class:`~truckdyn.solve.record.RunRecord`) per vehicle, each with
     the structures' outputs. See :func:`simulate` for the other arguments.
     """
+    from truckdyn.solve.stiff import check_scheme
+
+    scheme = check_scheme(scheme)
     if not runs:
         raise InputError("runs: no vehicle to simulate")
     if not (isinstance(dt, int | float) and dt > 0 and math.isfinite(dt)):
@@ -290,7 +302,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
             m.equilibrium()
     if check_dt:
         for m in models:
-            check_time_step(m, dt)
+            check_time_step(m, dt, scheme)
         if _rk4_structures(structures):  # the others' modes are integrated exactly
             from truckdyn.structure import check_modes_for_step
 
@@ -399,7 +411,10 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
                          pos=np.ascontiguousarray(np.array(pos_all)),
                          spd=np.ascontiguousarray(np.array(spd_all)), veh=veh,
                          lat=np.ascontiguousarray(lat, dtype=float))
-    engine.integrate(vm, ctl, rd, sd, ms, nstate, s_init, float(dt), int(nsteps), int(rec_every),
+    from truckdyn.solve.stiff import stiff_data
+
+    xs = stiff_data(models, float(dt), scheme)
+    engine.integrate(vm, ctl, rd, sd, ms, xs, nstate, s_init, float(dt), int(nsteps), int(rec_every),
                      np.zeros(n), np.zeros(n), out)
     status = out.status
     if status[0] != engine.OK:
@@ -418,6 +433,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         m = r.model
         nq, nel, ncn = m.n_dof, len(m.elements), len(m.contacts)
         meta = {"seed": seed, "speed": u, "dt": dt, "output_dt": rec_every * dt,
+                "scheme": scheme,
                 "position": pos_all[i][:: 2 * rec_every]}
         extra = None
         if structures:
@@ -678,6 +694,7 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
         "speed_m_s": float(meta["speed"]) if meta.get("speed") is not None else float("nan"),
         "dt_s": float(meta["dt"]),
         "output_dt_s": float(meta["output_dt"]),
+        "scheme": str(meta.get("scheme", "rk4")),
         **({} if extra is None else extra[2]),
     }
     return RunRecord(data, coords, attrs)  # to_dataset: one construction, no per-variable merge

@@ -120,16 +120,34 @@ def element_time_constants(model: VehicleModel) -> list[tuple[float, str]]:
     return sorted(out)
 
 
-def check_time_step(model: VehicleModel, dt: float) -> None:
+def _explicit_time_constants(model: VehicleModel, scheme: str) -> list[tuple[float, str]]:
+    """:func:`element_time_constants` of the elements whose states the scheme integrates
+    explicitly: all for RK4; for the exponential scheme those that do not relax at rest (it
+    takes the relaxing ones by their own exact linear part, :mod:`truckdyn.solve.stiff`)."""
+    taus = element_time_constants(model)
+    if scheme == "rk4":
+        return taus
+    from truckdyn.solve.stiff import relaxing_elements
+
+    exact = relaxing_elements(model)
+    return [(t, name) for t, name in taus if name not in exact]
+
+
+def check_time_step(model: VehicleModel, dt: float, scheme: str = "rk4") -> None:
     """Refuse ``dt`` when RK4 would be unstable for the model's fastest mode, or for the fastest
-    relaxation of an element's internal state anywhere on its characteristic (InputError)."""
-    for tau, name in element_time_constants(model):
+    relaxation of an element's internal state anywhere on its characteristic (InputError).
+
+    With ``scheme="exponential"`` the fast modes and the relaxing states are integrated
+    exactly, so only the other elements' states are checked."""
+    for tau, name in _explicit_time_constants(model, scheme):
         if dt > RK4_REAL_LIMIT * tau:
             raise InputError(
                 f"dt = {dt:g} s is too large for element {name}: its internal state relaxes "
                 f"with a time constant down to {tau:.3g} s (at deflection rates up to "
                 f"{V_MAX:g} m/s); use dt <= {RK4_REAL_LIMIT * tau:.3g} s")
         break
+    if scheme != "rk4":
+        return
     for m in modes(model):
         if m["abs"] * dt > RK4_LIMIT:
             lam = m["eigenvalue"]
@@ -142,7 +160,8 @@ def check_time_step(model: VehicleModel, dt: float) -> None:
         break
 
 
-def stable_step(model: VehicleModel, dt: float = 4e-3, output_dt: float = 4e-3) -> float:
+def stable_step(model: VehicleModel, dt: float = 4e-3, output_dt: float = 4e-3,
+                scheme: str = "rk4") -> float:
     """The largest step ``<= dt`` that divides ``output_dt`` and that RK4 integrates stably.
 
     The fastest mode ``lambda`` of the model (:func:`modes`) needs ``|lambda| dt <= 2.5`` (with
@@ -150,13 +169,17 @@ def stable_step(model: VehicleModel, dt: float = 4e-3, output_dt: float = 4e-3) 
     linearised friction spring on a light balance beam, for example, has a real mode of a few
     thousand 1/s and needs a step under a millisecond. ``dt = 4 ms`` keeps the run metrics of
     the built-in nonlinear trucks within 0.1 % in RMS of a step eight times smaller and their
-    element forces within 0.5 % (BENCHMARKS.md).
+    element forces within 0.5 % (BENCHMARKS.md). With ``scheme="exponential"`` only the
+    elements it integrates explicitly limit the step (:func:`check_time_step`).
     """
     import math
 
-    lam = float(modes(model)[0]["abs"])
-    limit = 0.95 * RK4_LIMIT / lam if lam > 0 else dt
-    taus = element_time_constants(model)
+    if scheme == "rk4":
+        lam = float(modes(model)[0]["abs"])
+        limit = 0.95 * RK4_LIMIT / lam if lam > 0 else dt
+    else:  # the fast modes go into the exponential scheme's exact linear part
+        limit = dt
+    taus = _explicit_time_constants(model, scheme)
     if taus:
         limit = min(limit, 0.95 * RK4_REAL_LIMIT * taus[0][0])
     k = max(1, math.ceil(output_dt / min(dt, limit) - 1e-9))

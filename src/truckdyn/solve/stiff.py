@@ -1,0 +1,133 @@
+"""The exponential scheme's data: the fast modes and relaxing states integrated exactly.
+
+``scheme="exponential"`` (:func:`truckdyn.solve.simulate.simulate`) integrates the vehicle by
+ETDRK4 (Cox & Matthews, *J. Comput. Phys.* 176, 2002; :mod:`truckdyn.solve.etd`) with a
+linear part of two kinds, see :class:`~truckdyn.solve.etd.StiffStep`:
+
+* **relaxing element states** (those whose rate falls with the state at static equilibrium,
+  ``d s_j'/d s_j < 0``: a Besinger damper's series spring, an air spring's reservoir flow, a
+  controller's filter): each by its own diagonal Jacobian, evaluated at every step's start,
+  so its relaxation is exact however fast, in whatever branch of its law the step starts;
+* **fast modes** of the rest (coordinates, rates, and the states that do not relax at rest,
+  such as a leaf spring's friction force): the eigenmodes of its static linearisation with
+  ``|lambda| dt >`` :data:`FAST_MODE_LIMIT`, e.g. the 73 Hz pitch of a light balance beam
+  carried by its leaf springs' stuck friction.
+
+Everything else (the slow modes, every nonlinearity and the couplings) stays in the explicit
+remainder, integrated to fourth order with RK4's stages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from truckdyn.solve.etd import StiffStep, stiff_step
+
+#: the two integration schemes of the engine
+SCHEMES = ("rk4", "exponential")
+
+#: modes with ``|lambda| dt`` above this go into the exponential scheme's linear part (RK4 is
+#: stable up to 2.8 on the imaginary axis and 2.78 on the real one: the rest is well inside)
+FAST_MODE_LIMIT = 1.0
+
+
+def check_scheme(scheme: Any, where: str = "scheme") -> str:
+    """``scheme`` as one of :data:`SCHEMES` (InputError naming ``where`` otherwise)."""
+    from truckdyn.errors import InputError
+
+    s = scheme.strip().lower() if isinstance(scheme, str) else None
+    if s not in SCHEMES:
+        raise InputError(f"{where}: 'rk4' or 'exponential', got {scheme!r}"[:200])
+    return s
+
+
+def _key(model: Any) -> bytes:
+    vm = model.engine_data()
+    return b"".join(np.ascontiguousarray(a).tobytes()
+                    for a in (vm.kind, vm.par, vm.x0, vm.g_val, vm.h_val, vm.a0))
+
+
+def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The linear part of the exponential scheme for ``model`` at static equilibrium.
+
+    Returns ``(diag, lam, v, w)``: which element states relax at rest (``diag``, one flag per
+    state, taken by their own diagonal), and the eigenvalues, right and left eigenvectors
+    (``w v = I``) of the Jacobian of the rest, over the model's vector ``(q, q', s)`` with
+    zeros at the relaxing states. Cached on the model for its current parameters.
+    """
+    if model.x_static is None:
+        model.equilibrium()
+    key = _key(model)
+    cache = model.__dict__.setdefault("_fast_block_cache", {})
+    if key not in cache:
+        import scipy.linalg
+
+        from truckdyn.solve.stability import jacobian
+
+        n = model.n_dof
+        jac = jacobian(model)
+        m = jac.shape[0]
+        diag = np.array([jac[j, j] < 0 for j in range(2 * n, m)], dtype=bool)
+        idx = np.flatnonzero(np.concatenate([np.ones(2 * n, bool), ~diag]))
+        lam, vl, vr = scipy.linalg.eig(jac[np.ix_(idx, idx)], left=True, right=True)
+        wl = vl.conj().T
+        norm = np.einsum("ij,ji->i", wl, vr)
+        v = np.zeros((m, lam.size), complex)
+        w = np.zeros((lam.size, m), complex)
+        v[idx] = vr
+        w[:, idx] = wl / norm[:, None]
+        cache.clear()
+        cache[key] = (diag, lam, v, w)
+    return cache[key]
+
+
+def relaxing_elements(model: Any) -> set[str]:
+    """Names of the elements whose states the exponential scheme takes by their diagonal."""
+    diag = fast_block(model)[0]
+    soff, _ = model.state_offsets()
+    return {e.name for i, e in enumerate(model.elements)
+            if e.component.n_states and diag[soff[i]:soff[i] + e.component.n_states].any()}
+
+
+def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
+    """The :class:`~truckdyn.solve.etd.StiffStep` of the stacked ``models`` for the step
+    ``dt``: off for ``"rk4"``; for ``"exponential"`` each model's fast modes and relaxing
+    states (:func:`fast_block`)."""
+    n = sum(m.n_dof for m in models)
+    if scheme == "rk4":
+        return stiff_step(n, dt)
+    nss = [int(m.state_offsets()[1]) for m in models]
+    size = 2 * n + sum(nss)
+    lams, vs, ws, didx, delm = [], [], [], [], []
+    oq = os_ = oe = 0
+    for m, nsm in zip(models, nss, strict=True):
+        diag, lam, vr, wl = fast_block(m)
+        soff, _ = m.state_offsets()
+        for e, el in enumerate(m.elements):
+            for i in range(el.component.n_states):
+                if diag[soff[e] + i]:
+                    didx.append(os_ + soff[e] + i)
+                    delm.append(oe + e)
+        nm = m.n_dof
+        rows = np.concatenate([oq + np.arange(nm), n + oq + np.arange(nm),
+                               2 * n + os_ + np.arange(nsm)])
+        # a conjugate pair once, its column of V doubled (its correction: twice one's real part)
+        for i in np.flatnonzero((np.abs(lam) * dt > FAST_MODE_LIMIT) & (lam.imag >= 0)):
+            v = np.zeros(size, complex)
+            w = np.zeros(size, complex)
+            v[rows] = vr[:, i] * (2.0 if lam[i].imag > 0 else 1.0)
+            w[rows] = wl[i]
+            lams.append(lam[i])
+            vs.append(v)
+            ws.append(w)
+        oq += nm
+        os_ += nsm
+        oe += len(m.elements)
+    r = len(lams)
+    return stiff_step(n, dt, np.array(lams, dtype=complex),
+                      np.array(vs, dtype=complex).T.reshape(size, r),
+                      np.array(ws, dtype=complex).reshape(r, size), np.array(didx, np.int64),
+                      np.array(delm, np.int64))
