@@ -496,9 +496,9 @@ def _exp_diagonal_end(xs: StiffStep, st: np.ndarray, wk: Work) -> None:
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-           ms: ModalStep, xs: StiffStep, nstate: int, dt: float, nsteps: int, rec_every: int, q: np.ndarray,
-           qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray, wk: Work,
-           out: Outputs) -> None:
+           ms: ModalStep, xs: StiffStep, nstate: int, dt: float, nsteps: int, rec_every: int,
+           q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
+           wk: Work, out: Outputs) -> None:
     """The step loop of :func:`integrate`: the four RK4 stages in one loop around one inlined
     right-hand side (one copy of the element dispatch; every array stays in registers or
     cache, no call per stage), allocating nothing."""

@@ -149,9 +149,10 @@ class StiffStep(NamedTuple):
     ``wv[t]`` in row (mode) ``wi[t]``, column ``wj[t]`` of part 0 (``q``) for ``t`` in
     ``wo[0]:wo[1]``, of part 1 (``q'``) up to ``wo[2]``, of part 2 (``s``) up to ``wo[3]``;
     the same for ``V`` (``vi`` the mode). A conjugate pair of modes is kept once, its column
-    of ``V`` doubled (the pair's correction is twice the real part of one's). The element states ``didx`` (of elements
-    ``del_``) go instead by ETDRK4 with the diagonal of their Jacobian frozen over the step
-    (``lam_j = d s_j' / d s_j`` by a finite difference at the step's start; RK4 where it is not
+    of ``V`` doubled (the pair's correction is twice the real part of one's). The element
+    states ``didx`` (of elements ``del_``) go instead by ETDRK4 with the diagonal of their
+    Jacobian frozen over the step (``lam_j = d s_j' / d s_j`` by a finite difference at the
+    step's start; RK4 where it is not
     negative); ``sflag`` is 1 when there are any.
     """
 

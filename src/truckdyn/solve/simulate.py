@@ -247,9 +247,8 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     """
     from truckdyn.solve.auto_step import DT_MAX, EXP_DT_MAX, is_auto, simulate_auto
     from truckdyn.solve.run_args import normalize_run_args
-    from truckdyn.units import to_si
-
     from truckdyn.solve.stiff import check_scheme
+    from truckdyn.units import to_si
 
     scheme = check_scheme(scheme)
     structures = _structures(structure)
@@ -414,8 +413,8 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     from truckdyn.solve.stiff import stiff_data
 
     xs = stiff_data(models, float(dt), scheme)
-    engine.integrate(vm, ctl, rd, sd, ms, xs, nstate, s_init, float(dt), int(nsteps), int(rec_every),
-                     np.zeros(n), np.zeros(n), out)
+    engine.integrate(vm, ctl, rd, sd, ms, xs, nstate, s_init, float(dt), int(nsteps),
+                     int(rec_every), np.zeros(n), np.zeros(n), out)
     status = out.status
     if status[0] != engine.OK:
         t_bad = status[1] * dt
