@@ -1,0 +1,187 @@
+"""The engine's exponential scheme (ETDRK4 with the fast modes and relaxing states exact).
+
+Oracles: the matrix exponential of the linear model (exactness of the linear part at any
+step), a fine RK4 run (accuracy and convergence), RK4's own instability at the same step,
+separate runs (the stacking of several vehicles), and exact sums of the phi-functions' series.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from truckdyn.control.kernels import no_control
+from truckdyn.errors import ConvergenceError, InputError
+from truckdyn.road.generate import generate_profile
+from truckdyn.solve import engine
+from truckdyn.solve.etd import phi123, stiff_step
+from truckdyn.solve.simulate import VehicleRun, simulate, simulate_vehicles
+from truckdyn.solve.stability import check_time_step, jacobian, stable_step
+from truckdyn.solve.stiff import fast_block, relaxing_elements, stiff_data
+from truckdyn.vehicle import load_vehicle
+
+SPEED = 60 / 3.6
+
+
+@pytest.fixture(scope="module")
+def road() -> object:
+    return generate_profile(road_class="C", length=300.0, n_tracks=1, seed=3)
+
+
+def _series(k: int, z: float) -> float:
+    """phi_k(z) = sum_j z^j / (j + k)! summed exactly (math.fsum) to 60 terms."""
+    return math.fsum(z ** j / math.factorial(j + k) for j in range(60))
+
+
+@pytest.mark.parametrize("z", [-40.0, -7.5, -2.0, -1.0, -0.999, -0.3, -1e-3, -1e-9, 0.0, 0.5])
+def test_phi_functions_match_their_series(z: float) -> None:
+    got = phi123(z)
+    for k in range(4):
+        want = math.exp(z) if k == 0 else _series(k, z)
+        if abs(z) > 10 and k > 0:  # the series cancels badly there: the closed form
+            want = {1: math.expm1(z) / z, 2: (math.expm1(z) - z) / z ** 2,
+                    3: (math.expm1(z) - z - z * z / 2) / z ** 3}[k]
+        assert got[k] == pytest.approx(want, rel=2e-13, abs=1e-300)
+
+
+def test_linear_part_is_exact_at_any_step() -> None:
+    """A linear truck (no internal states) with every mode in the linear part: free vibration
+    at dt = 20 ms equals expm(A t) y0, where RK4 at that step is far off (or unstable)."""
+    m = load_vehicle("two-axle-planar-linear")
+    m.equilibrium()
+    n = m.n_dof
+    _diag, lam, v, w = fast_block(m)
+    a = jacobian(m)
+    dt, nsteps = 0.02, 100
+    y0 = np.zeros(2 * n)
+    y0[0], y0[1] = 0.01, 0.004  # body bounce and pitch: small, no tyre leaves the road
+    vm = m.engine_data()
+    ne, nc = len(m.elements), len(m.contacts)
+
+    def run(xs: object) -> np.ndarray:
+        out = engine.make_outputs(nsteps + 1, n, ne, nc)
+        engine.integrate(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
+                         engine.NO_MODAL_STEP, xs, 0, np.zeros(1), dt, nsteps, 1,
+                         y0[:n].copy(), y0[n:].copy(), out)
+        return np.hstack([out.q, out.qd]) if out.status[0] == engine.OK else None
+
+    keep = lam.imag >= 0
+    vv = v[:, keep] * np.where(lam[keep].imag > 0, 2.0, 1.0)
+    xs_all = stiff_step(n, dt, lam[keep], vv, w[keep])
+    got = run(xs_all)
+    t = np.arange(nsteps + 1) * dt
+    want = np.array([scipy.linalg.expm(a * ti) @ y0 for ti in t])
+    scale = np.abs(want).max(axis=0)
+    assert np.abs(got - want).max(axis=0).max() < 1e-6 * scale.max()
+    rk4 = run(engine.RK4_STEP)
+    assert rk4 is None or np.abs(rk4 - want).max() > 1e-2 * scale.max()
+
+
+def test_stable_and_accurate_where_rk4_is_refused(road: object) -> None:
+    """The balanced tandem at 8 ms: RK4 is refused (and diverges when forced); the
+    exponential scheme runs, within 1 % of a fine RK4 run in every tyre load's and
+    coordinate's acceleration RMS, and within 3 % at 16 ms."""
+    m = load_vehicle("three-axle-balanced-planar")
+    with pytest.raises(InputError):
+        check_time_step(m, 8e-3)
+    check_time_step(m, 8e-3, "exponential")
+    with pytest.raises(ConvergenceError):
+        simulate(m, road, SPEED, duration=10.0, dt=8e-3, check_dt=False)
+    ref = simulate(m, road, SPEED, duration=10.0, dt=5e-4, output_dt=8e-3)
+
+    def rms(ds: object, var: str) -> np.ndarray:
+        x = ds[var].values[250:]  # after the fade-in
+        x = x - x.mean(axis=0)
+        return np.sqrt((x ** 2).mean(axis=0))
+
+    for dt, tol in ((8e-3, 0.01), (16e-3, 0.03)):
+        ds = simulate(m, road, SPEED, duration=10.0, dt=dt, output_dt=16e-3 if dt > 8e-3
+                      else 8e-3, scheme="exponential", check_dt=False)
+        assert ds.attrs["scheme"] == "exponential"
+        r = ref.isel(time=slice(None, None, 2)) if dt > 8e-3 else ref
+        for var in ("tire_force", "acceleration"):
+            a, b = rms(ds, var), rms(r, var)
+            if var == "acceleration" and dt > 8e-3:
+                # the beam's angular acceleration rings at 73 Hz, above the 31 Hz Nyquist
+                # frequency of a 16 ms record: the body and axles only
+                a, b = a[:5], b[:5]
+            assert np.max(np.abs(a - b) / b) < tol, (dt, var)
+
+
+def test_converges_to_the_fine_solution(road: object) -> None:
+    """Halving the step shrinks the error against a fine RK4 run as fast as RK4's own (two-axle
+    truck with Besinger dampers, their series-spring states in the exponential part); at 8 ms,
+    past RK4's stability check, the error is a fraction of RK4's. Both converge at first order
+    at small steps: the road profile is linear between its points, so the road velocity under
+    a tyre jumps at every point, and each jump costs any fixed-step method O(dt^2) locally."""
+    m = load_vehicle("two-axle-planar")
+    assert relaxing_elements(m) == {"front.damper0", "rear.damper0"}
+    ref = simulate(m, road, SPEED, duration=6.0, dt=6.25e-5, output_dt=8e-3)
+    z = ref["displacement"].values
+
+    def err(dt: float, scheme: str) -> float:
+        ds = simulate(m, road, SPEED, duration=6.0, dt=dt, output_dt=8e-3, scheme=scheme,
+                      check_dt=False)
+        return float(np.abs(ds["displacement"].values - z).max() / np.abs(z).max())
+
+    steps = (8e-3, 4e-3, 2e-3, 1e-3)
+    e_exp = [err(dt, "exponential") for dt in steps]
+    e_rk4 = [err(dt, "rk4") for dt in steps]
+    assert e_exp[0] < 0.2 * e_rk4[0] and e_exp[0] < 0.003
+    for a, b in itertools.pairwise(e_exp):
+        assert b < a / 1.5, e_exp
+    for a, b in zip(e_exp[1:], e_rk4[1:], strict=True):
+        assert a < 1.25 * b, (e_exp, e_rk4)
+
+
+def test_rk4_scheme_is_the_default_engine(road: object) -> None:
+    m = load_vehicle("two-axle-planar")
+    a = simulate(m, road, SPEED, duration=2.0, dt=4e-3)
+    b = simulate(m, road, SPEED, duration=2.0, dt=4e-3, scheme="rk4")
+    assert a.attrs["scheme"] == "rk4"
+    np.testing.assert_array_equal(a["force"].values, b["force"].values)
+    assert stiff_data([m], 4e-3, "rk4").on == 0
+    with pytest.raises(InputError, match="scheme"):
+        simulate(m, road, SPEED, duration=2.0, dt=4e-3, scheme="implicit")
+
+
+def test_stacked_vehicles_equal_separate_runs(road: object) -> None:
+    """Two vehicles on one road (no structure) are two independent runs, with the fast modes
+    and relaxing states of each at its own place in the stacked vector."""
+    a = load_vehicle("three-axle-balanced-planar")
+    b = load_vehicle("two-axle-planar")
+    both = simulate_vehicles([VehicleRun(a, SPEED, None, 0.0), VehicleRun(b, SPEED, None, 0.0)],
+                             road, duration=4.0, dt=8e-3, scheme="exponential")
+    for m, ds in zip((a, b), both, strict=True):
+        one = simulate_vehicles([VehicleRun(m, SPEED, None, 0.0)], road, duration=4.0, dt=8e-3,
+                                scheme="exponential")[0]
+        np.testing.assert_allclose(ds["force"].values, one["force"].values, rtol=1e-10,
+                                   atol=1e-6)
+
+
+def test_auto_step_goes_to_8_ms(road: object) -> None:
+    m = load_vehicle("two-axle-planar")
+    assert stable_step(m, 4e-3, 4e-3) < 4e-3 + 1e-12
+    assert stable_step(m, 8e-3, 8e-3, "exponential") == pytest.approx(8e-3)
+    ds = simulate(m, road, SPEED, duration=2.0, dt="auto", scheme="exponential")
+    assert ds.attrs["dt_s"] == pytest.approx(8e-3)
+
+
+def test_cli_scheme_option(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from .helpers_cli import run
+
+    rc, out, err = run(capsys, "simulate", "two-axle-planar", "--duration", "2s", "--dt", "8ms",
+                       "--scheme", "exponential", "--json")
+    assert rc == 0, err
+    res = json.loads(out)
+    assert res["scheme"] == "exponential" and res["dt_s"] == pytest.approx(8e-3)
+    rc, out, err = run(capsys, "simulate", "two-axle-planar", "--duration", "2s", "--dt", "8ms")
+    assert rc == 2 and "rear.damper0" in err and "Traceback" not in err
+    rc, out, err = run(capsys, "simulate", "two-axle-planar", "--scheme", "<b>x</b>")
+    assert rc == 2 and "--scheme" in err and "Traceback" not in err
