@@ -306,3 +306,22 @@ def test_kind_codes() -> None:
     assert [d.kind for d in ALL] == [kinds.LINEAR_DAMPER, kinds.BILINEAR_DAMPER,
                                      kinds.TABLE_DAMPER, kinds.BESINGER_DAMPER, kinds.BOUC_WEN,
                                      kinds.TABLE_DAMPER]
+
+
+def test_besinger_spring_inverse_matches_brent() -> None:
+    """The series spring's inverse (Newton from f/k1) against scipy's Brent on the same law."""
+    from scipy.optimize import brentq
+
+    from truckdyn.components.dampers import BesingerDamper
+
+    for k2 in (0.0, 1e9, 4e12):
+        d = BesingerDamper(Cc=14000.0, Ce=42000.0, Cb=14000.0, vlim=0.2, alpha=0.03, k1=6e6,
+                           k2=k2)
+        for f in (-6e4, -1234.5, -1e-3, 0.0, 2e-9, 987.0, 3e4, 2e5):
+            y = d.spring_deflection(f)
+            assert abs(y * (d.k1 + d.k2 * y * y) - f) <= 1e-14 * max(abs(f), 1e-300)
+            if f:
+                b = 2.0 * f / d.k1
+                yb = brentq(lambda u, f=f, d=d: u * (d.k1 + d.k2 * u * u) - f, min(0.0, b),
+                            max(0.0, b), xtol=1e-18, rtol=1e-15)
+                assert y == pytest.approx(yb, rel=1e-13)

@@ -292,3 +292,15 @@ def test_bad_input(kwargs, match) -> None:
     base = {"length": 200.0, "seed": 1}
     with pytest.raises(InputError, match=match):
         generate_profile(**(base | kwargs))
+
+
+def test_smooth_length_is_scipys_fast_length() -> None:
+    """The FFT length of the generator (2^a 3^b 5^c) equals scipy's next_fast_len for a real
+    transform, which it replaced to spare every road generation the import of scipy.fft."""
+    from scipy.fft import next_fast_len
+
+    from truckdyn.road.generate import smooth_length
+
+    rng = np.random.default_rng(5)
+    for n in [*range(1, 2000), *rng.integers(2000, 10**8, 500).tolist()]:
+        assert smooth_length(n) == next_fast_len(n, real=True), n

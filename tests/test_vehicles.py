@@ -449,3 +449,25 @@ def test_engine_step_loop_has_no_reference_counting() -> None:
     f.compile(sig)
     ir = f.inspect_llvm(sig)
     assert "NRT_incref" not in ir and "NRT_decref" not in ir
+
+
+def test_block_inverse_keeps_exact_zeros() -> None:
+    """M^-1 block by block: equal to the dense inverse, with exact zeros between coordinates
+    that share no mass term (also when a block's coordinates are not adjacent, or couple only
+    through a third)."""
+    from truckdyn.vehicle.model import block_inverse
+
+    rng = np.random.default_rng(2)
+    n = 9
+    groups = [[0, 4, 7], [1], [2, 8], [3, 5, 6]]
+    m = np.zeros((n, n))
+    for g in groups:
+        a = rng.standard_normal((len(g), len(g)))
+        m[np.ix_(g, g)] = a @ a.T + len(g) * np.eye(len(g))
+    m[0, 7] = m[7, 0] = 0.0  # 0 and 7 couple through 4 only
+    inv = block_inverse(m)
+    np.testing.assert_allclose(inv, np.linalg.inv(m), rtol=1e-12, atol=1e-14)
+    lab = np.zeros(n, dtype=int)
+    for k, g in enumerate(groups):
+        lab[g] = k
+    assert np.all(inv[lab[:, None] != lab[None, :]] == 0.0)

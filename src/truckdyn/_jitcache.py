@@ -14,13 +14,14 @@ dispatch of :mod:`truckdyn.components.dispatch`): ``$TRUCKDYN_CACHE_DIR``, else
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import tempfile
 from functools import lru_cache
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
-_DEPS = ["components", "control/kernels.py", "solve/engine.py", "rig/drive.py",
+_DEPS = ["components", "control/kernels.py", "solve/engine.py", "solve/etd.py", "rig/drive.py",
          "structure/kernels.py", "structure/data.py"]
 
 
@@ -79,3 +80,26 @@ def cache_dir() -> Path:
         if _writable(c):
             return c
     raise OSError("no writable folder for truckdyn's generated kernels; set TRUCKDYN_CACHE_DIR")
+
+
+def stored_json(rel: str) -> object | None:
+    """The JSON document ``rel`` (a path inside :func:`cache_dir`), or None when it is not
+    there or unreadable (a cache is only ever a shortcut: callers check what they read)."""
+    try:
+        return json.loads((cache_dir() / rel).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def store_json(rel: str, obj: object) -> None:
+    """Write ``obj`` as the JSON document ``rel`` in :func:`cache_dir`, atomically (a temporary
+    file renamed over it); floats keep their repr, so they read back exactly. No cache folder
+    is no error."""
+    try:
+        path = cache_dir() / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(obj), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        pass

@@ -751,14 +751,23 @@ class BesingerDamper(_DamperBase):
                             maxiter=200))
 
     def spring_deflection(self, f: float) -> float:
-        """Inverse of the spring law (``k2 >= 0``: unique), by Brent's method."""
-        from scipy.optimize import brentq
+        """Inverse of the spring law ``k1 y + k2 y^3 = f`` (``k2 >= 0``: unique).
 
-        if f == 0.0:
-            return 0.0
-        b = 2.0 * f / self.k1  # g(b) >= f > 0 for f > 0 (k2 >= 0), and g(0) = -f
-        return float(brentq(lambda y: y * (self.k1 + self.k2 * y * y) - f, min(0.0, b),
-                            max(0.0, b), xtol=1e-18, rtol=1e-15))
+        ``f / k1`` when ``k2 = 0``; otherwise Newton's method from ``y0 = f / k1``: the law is
+        odd and convex for ``y > 0``, so ``|y0|`` lies above the root and the iterates fall to
+        it monotonically (quadratic convergence; no bracket needed, no scipy import at every
+        model's assembly)."""
+        f = float(f)
+        if f == 0.0 or self.k2 == 0.0:
+            return f / self.k1
+        a = abs(f)
+        y = a / self.k1
+        for _ in range(200):
+            step = (y * (self.k1 + self.k2 * y * y) - a) / (self.k1 + 3.0 * self.k2 * y * y)
+            y -= step
+            if step <= 4e-16 * y:
+                break
+        return math.copysign(y, f)
 
     def initial_state(self, x: float, v: float = 0.0) -> np.ndarray:
         """Quasi-static state: the spring carries the damper force at piston speed ``v``."""

@@ -45,9 +45,7 @@ filter itself is the direct form II transposed recursion of ``scipy.signal.sosfi
 from __future__ import annotations
 
 import hashlib
-import json
 import math
-import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -299,18 +297,17 @@ def _design_tag() -> str:
     return h.hexdigest()[:16]
 
 
-def _stored_path(name: str, fs: float) -> Path:
-    from truckdyn._jitcache import cache_dir
-
-    return cache_dir() / "weightings" / f"{name}-{fs!r}-{_design_tag()}.json"
+def _stored_name(name: str, fs: float) -> str:
+    return f"weightings/{name}-{fs!r}-{_design_tag()}.json"
 
 
 def _stored_sos(name: str, fs: float) -> np.ndarray | None:
     """The sections of an earlier design from the cache folder, or None."""
+    from truckdyn._jitcache import stored_json
+
     try:
-        rows = json.loads(_stored_path(name, fs).read_text(encoding="utf-8"))
-        sos = np.array(rows, dtype=float)
-    except (OSError, ValueError, TypeError):  # not there yet, unreadable, or not a table
+        sos = np.array(stored_json(_stored_name(name, fs)), dtype=float)
+    except (ValueError, TypeError):  # not a table
         return None
     if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(np.isfinite(sos)):
         return None
@@ -319,14 +316,9 @@ def _stored_sos(name: str, fs: float) -> np.ndarray | None:
 
 def _store_sos(name: str, fs: float, sos: np.ndarray) -> None:
     """Keep designed sections in the cache folder (atomically; no cache is no error)."""
-    try:
-        path = _stored_path(name, fs)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(sos.tolist()), encoding="utf-8")  # floats by repr: exact
-        os.replace(tmp, path)
-    except OSError:
-        pass
+    from truckdyn._jitcache import store_json
+
+    store_json(_stored_name(name, fs), sos.tolist())
 
 
 @lru_cache(maxsize=64)

@@ -40,8 +40,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.special import gamma as gamma_fn
-from scipy.special import kv
 
 from truckdyn.errors import InputError
 
@@ -66,6 +64,8 @@ def isotropic_coherency(n: np.ndarray, track_width: float, waviness: float = 2.0
     ``rho = 2/Gamma(w/2) (b/2)^(w/2) K_{w/2}(b)``, ``b = 2 pi n B`` (Dodds & Robson 1973 isotropy;
     closed form derived in docs/theory/roads.md). Equals 1 at n = 0 and decays with n B.
     """
+    from scipy.special import kv  # here: planar roads need no scipy.special
+
     n = np.asarray(n, dtype=float)
     nu = 0.5 * waviness
     b = 2.0 * math.pi * np.abs(n) * track_width
@@ -73,7 +73,7 @@ def isotropic_coherency(n: np.ndarray, track_width: float, waviness: float = 2.0
     pos = b > 0
     bp = b[pos]
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        val = 2.0 / gamma_fn(nu) * (0.5 * bp) ** nu * kv(nu, bp)
+        val = 2.0 / math.gamma(nu) * (0.5 * bp) ** nu * kv(nu, bp)
     out[pos] = np.nan_to_num(val, nan=0.0, posinf=0.0)
     return np.clip(out, 0.0, 1.0)
 

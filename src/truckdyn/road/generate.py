@@ -52,7 +52,6 @@ from typing import Literal
 
 import numpy as np
 from numba import njit, prange
-from scipy import fft as sfft
 
 from truckdyn.errors import InputError
 from truckdyn.road.coherence import Coherency, resolve_coherency
@@ -186,11 +185,27 @@ def ifft_amplitudes(n_fft: int, dx: float, gd: float, w: float, band: tuple[floa
     return np.sqrt(2.0 * p)
 
 
+def smooth_length(n: int) -> int:
+    """The smallest ``2^a 3^b 5^c >= n``: a length the FFT splits into small factors only."""
+    best = 1 << max(0, (int(n) - 1).bit_length())  # a power of two is always a candidate
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 def _ifft(n: int, dx: float, gd: float, w: float, band: tuple[float, float],
           rng: np.random.Generator, n_tracks: int, rho_fn: Coherency | None
           ) -> tuple[np.ndarray, dict]:
     n1 = band[0]
-    n_fft = sfft.next_fast_len(max(n, math.ceil(2.0 / (n1 * dx))), real=True)
+    n_fft = smooth_length(max(n, math.ceil(2.0 / (n1 * dx))))
     amp = ifft_amplitudes(n_fft, dx, gd, w, band)
     m = amp.size
     xa = 0.5 * n_fft * amp * np.exp(2j * math.pi * rng.random(m))
@@ -198,7 +213,7 @@ def _ifft(n: int, dx: float, gd: float, w: float, band: tuple[float, float],
     if n_tracks == 2:
         kfreq = np.arange(m) / (n_fft * dx)
         specs.append(xa * np.exp(1j * phase_differences(rho_fn(kfreq), rng)))
-    z = sfft.irfft(np.vstack(specs), n=n_fft, axis=1)[:, :n]
+    z = np.fft.irfft(np.vstack(specs), n=n_fft, axis=1)[:, :n]
     return np.ascontiguousarray(z), {"n_fft": int(n_fft)}
 
 

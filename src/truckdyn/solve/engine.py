@@ -297,7 +297,7 @@ class Work(NamedTuple):
     c1: np.ndarray  # (r,) complex: stage 1's correction
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int) -> Work:
     """Zeroed work arrays of :func:`_steps` (``n`` coordinates, ``ns`` state slots, ``ne``
     elements, ``nin`` road contacts, ``nm`` structure modes, ``nr`` fast modes)."""

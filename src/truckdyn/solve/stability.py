@@ -22,6 +22,8 @@ further margin is taken).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from truckdyn.components.base import V_MAX
@@ -44,9 +46,58 @@ def state_names(model: VehicleModel) -> list[str]:
 
 
 def jacobian(model: VehicleModel, eps: float = 1e-7) -> np.ndarray:
-    """Finite-difference Jacobian of the first-order system at static equilibrium."""
+    """Finite-difference Jacobian of the first-order system at static equilibrium.
+
+    Kept in truckdyn's cache folder under a hash of everything it depends on (the model's
+    engine arrays and static state, ``eps``, and the sources of the element models, the
+    vehicle model and this module), so that a command run again on the same vehicle does not
+    evaluate the reference right-hand side (and import the root finders of its damper laws)
+    again; a file that does not hold a finite square matrix of the right size is ignored."""
     if model.s_static is None:
         model.equilibrium()
+    assert model.s_static is not None
+    from truckdyn._jitcache import store_json, stored_json
+
+    m = 2 * model.n_dof + int(np.asarray(model.s_static).size)
+    key = f"jacobians/{_jacobian_key(model, eps)}.json"
+    try:
+        jac = np.array(stored_json(key), dtype=float)
+    except (TypeError, ValueError):
+        jac = None
+    if jac is not None and jac.shape == (m, m) and np.all(np.isfinite(jac)):
+        return jac
+    jac = _jacobian(model, eps)
+    store_json(key, jac.tolist())
+    return jac
+
+
+@lru_cache(maxsize=1)
+def _code_tag() -> str:
+    import hashlib
+    from pathlib import Path
+
+    from truckdyn._jitcache import digest
+
+    h = hashlib.sha256(digest().encode())
+    root = Path(__file__).resolve().parents[1]
+    for f in ("vehicle/model.py", "solve/stability.py"):
+        h.update((root / f).read_bytes())
+    return h.hexdigest()
+
+
+def _jacobian_key(model: VehicleModel, eps: float) -> str:
+    import hashlib
+
+    vm = model.engine_data()
+    h = hashlib.sha256(_code_tag().encode())
+    for a in (vm.kind, vm.par, vm.x0, vm.soff, vm.g_idx, vm.g_val, vm.h_idx, vm.h_val, vm.a0,
+              np.asarray(model.s_static, dtype=float), np.asarray(model.q_static, dtype=float)):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(repr((float(eps), model.n_dof)).encode())
+    return h.hexdigest()[:32]
+
+
+def _jacobian(model: VehicleModel, eps: float) -> np.ndarray:
     assert model.s_static is not None
     n = model.n_dof
     s0 = np.array(model.s_static, dtype=float)

@@ -243,8 +243,6 @@ class VehicleModel:
         to carry the force the equilibrium asks of them (``component.charged_state``), as the
         valve does after the load is applied.
         """
-        from scipy.optimize import root
-
         gm = self.row_matrix()
         w = self.weight
         lev = [i for i, e in enumerate(self.elements)
@@ -284,6 +282,20 @@ class VehicleModel:
         except np.linalg.LinAlgError:
             q0 = np.zeros(self.n_dof)
         scale = max(float(np.max(np.abs(w))), 1.0)
+        key = _equilibrium_key(self, gm, w, lev, tol)
+        known = _stored_equilibrium(key, n, len(lev))
+        if known is not None:  # this very model solved before: taken if it still balances
+            q_k, f_k = known
+            if lev:
+                y_k = np.concatenate([q_k / ls, f_k / fs])
+                ok = np.max(np.abs(resid_all(y_k))) * fs <= 1e-6 * scale
+            else:
+                ok = np.max(np.abs(resid(q_k))) <= 1e-6 * scale
+            if ok:
+                self._set_equilibrium(gm, q_k, f_k, lev)
+                return self.q_static
+        from scipy.optimize import root
+
         if lev:
             # first guess: the linear saddle-point problem (tangent stiffness, levelled
             # elements held at x = 0 by their unknown forces)
@@ -314,6 +326,13 @@ class VehicleModel:
             raise ConvergenceError(
                 f"vehicle '{self.name}': static equilibrium not found ({sol.message}); "
                 "check that every mass is carried by springs and tyres")
+        _store_equilibrium(key, q_sol, f_lev)
+        self._set_equilibrium(gm, q_sol, f_lev, lev)
+        return self.q_static
+
+    def _set_equilibrium(self, gm: np.ndarray, q_sol: np.ndarray, f_lev: np.ndarray,
+                         lev: list[int]) -> None:
+        """Store a solved equilibrium: coordinates, deflections, charges, element states."""
         for k, i in enumerate(lev):
             e = self.elements[i]
             e.charge = np.asarray(e.component.charged_state(0.0, float(f_lev[k])), dtype=float)
@@ -343,7 +362,6 @@ class VehicleModel:
             lam = self.couplings.loads(np.zeros(self.n_dof), fs)
             self.coupling_static = {k: float(v) for k, v in
                                     zip(self.couplings.names, lam, strict=True)}
-        return q_sol
 
     def rhs_reference(self, q: np.ndarray, qd: np.ndarray, s: np.ndarray,
                       road: np.ndarray, road_rate: np.ndarray
@@ -390,14 +408,22 @@ class VehicleModel:
 def block_inverse(mass: np.ndarray) -> np.ndarray:
     """Inverse of a mass matrix block by block (its coupled groups of coordinates), so that
     coordinates that share no mass term keep exact zeros in ``M^-1``."""
-    from scipy.sparse.csgraph import connected_components
-
     n = mass.shape[0]
-    nb, lab = connected_components(mass != 0.0, directed=False)
+    # coordinates reachable from each other through mass terms: the transitive closure of the
+    # pattern by repeated squaring (a mass matrix has a few dozen coordinates at most)
+    reach = (mass != 0.0) | (mass.T != 0.0) | np.eye(n, dtype=bool)
+    while True:
+        nxt = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
+        if np.array_equal(nxt, reach):
+            break
+        reach = nxt
     out = np.zeros((n, n))
-    for b in range(nb):
-        ix = np.flatnonzero(lab == b)
-        out[np.ix_(ix, ix)] = np.linalg.inv(mass[np.ix_(ix, ix)])
+    done = np.zeros(n, dtype=bool)
+    for i in range(n):
+        if not done[i]:
+            ix = np.flatnonzero(reach[i])
+            done[ix] = True
+            out[np.ix_(ix, ix)] = np.linalg.inv(mass[np.ix_(ix, ix)])
     return out
 
 
@@ -457,3 +483,43 @@ def linearized(model: VehicleModel, amplitude: float = 0.01, frequency: float = 
                               meta={"linearized": info})
     out.controls = kept_controls(controls, out.elements)
     return out
+
+
+def _equilibrium_key(model: VehicleModel, gm: np.ndarray, w: np.ndarray, lev: list[int],
+                     tol: float) -> str:
+    """Hash of everything a model's static equilibrium depends on: its kinematic rows, its
+    generalised weight, every element's component (its full parameter repr) and levelling."""
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(gm, dtype=float).tobytes())
+    h.update(np.ascontiguousarray(w, dtype=float).tobytes())
+    h.update(repr((tol, lev, [repr(e.component) for e in model.elements])).encode())
+    return h.hexdigest()[:32]
+
+
+def _stored_equilibrium(key: str, n: int, n_lev: int
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
+    """A static equilibrium solved before for the same key (truckdyn's cache folder), or None.
+
+    Only a shortcut: :meth:`VehicleModel.equilibrium` takes it only after checking its
+    residual as it checks the solver's, so a stale or edited file costs one solve."""
+    from truckdyn._jitcache import stored_json
+
+    doc = stored_json(f"equilibria/{key}.json")
+    try:
+        q = np.array(doc["q"], dtype=float)  # type: ignore[index]
+        f = np.array(doc["f_lev"], dtype=float)  # type: ignore[index]
+    except (KeyError, TypeError, ValueError):
+        return None
+    if q.shape != (n,) or f.shape != (n_lev,) or not (np.all(np.isfinite(q))
+                                                      and np.all(np.isfinite(f))):
+        return None
+    return q, f
+
+
+def _store_equilibrium(key: str, q: np.ndarray, f_lev: np.ndarray) -> None:
+    from truckdyn._jitcache import store_json
+
+    store_json(f"equilibria/{key}.json", {"q": [float(x) for x in q],
+                                          "f_lev": [float(x) for x in f_lev]})
