@@ -374,3 +374,49 @@ def test_auto_step_per_scenario(tmp_path: Path) -> None:
     # every row records the step it used
     assert got.loc[3000.0, "dt_s"] == dt and got.loc[12000.0, "dt_s"] == 4e-3
     assert df.loc[12000.0, "dt_s"] == 4e-3 and np.isnan(df.loc[3000.0, "dt_s"])
+
+
+EXPONENTIAL = """
+[study]
+name = "exponential"
+vehicle = "three-axle-balanced-planar"
+road_class = "C"
+duration = "3 s"
+dt = "8 ms"
+scheme = "exponential"
+seeds = [1]
+metrics = ["body.*", "axles.*.dlc"]
+
+[grid]
+speed = ["50 km/h", "80 km/h"]
+"""
+
+
+def test_study_with_the_exponential_scheme(tmp_path: Path) -> None:
+    """``study.scheme = "exponential"`` runs the balanced tandem at 8 ms, which RK4 refuses
+    (checked before any work), and each row equals a direct simulate with that scheme; the
+    scheme is part of the study's fingerprint only when it is not RK4 (older stores hold)."""
+    from truckdyn.solve.simulate import simulate
+    from truckdyn.study.vehicles import build_model
+    from truckdyn.study.worker import flatten_metrics, get_road
+
+    spec = load_study(write(tmp_path, EXPONENTIAL))
+    assert spec.scheme == "exponential" and spec.settings()["scheme"] == "exponential"
+    with pytest.raises(InputError, match=r"beta_tandem|damper"):
+        load_study(write(tmp_path, EXPONENTIAL.replace('scheme = "exponential"\n', ""),
+                         "rk4.toml"))
+    assert "scheme" not in load_study(write(tmp_path, TINY, "tiny.toml")).settings()
+    with pytest.raises(InputError, match=r"study\.scheme"):
+        load_study(write(tmp_path, EXPONENTIAL.replace('"exponential"', '"implicit"'),
+                         "bad.toml"))
+    s = run_study(spec, tmp_path / "store", executor=LocalExecutor(1))
+    assert (s.done, s.failed) == (2, 0)
+    df = Store(tmp_path / "store").read().set_index("scenario_id")
+    sc = list(spec.scenarios())[1]
+    model = build_model(spec.vehicles[sc["vehicle"]].payload(), sc["overrides"])
+    road = get_road(spec.worker_settings(), sc, model)
+    ds = simulate(model, road, sc["speed"], duration=3.0, dt=8e-3, check_dt=False,
+                  seed=sc["seed"], scheme="exponential")
+    for k, v in flatten_metrics(ds, spec.metrics).items():
+        assert df.loc[sc["id"], k] == v, k
+    assert df.loc[sc["id"], "dt_s"] == 8e-3

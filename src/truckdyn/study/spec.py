@@ -7,7 +7,7 @@ its road seeds. See ``docs/user-guide.md`` (Studies) for the format; in short::
     name = "speed-class-load"            # required: a store belongs to one named study
     vehicle = "three-axle-balanced-spatial"
     duration = "60 s"                    # or distance = "1 km"
-    dt = "4 ms"
+    dt = "4 ms"                          # or "auto"; scheme = "exponential" allows 8 ms
     seeds = [1, 2, 3]                    # or { count = 3, start = 1 }
     metrics = ["body.*", "axles.*.dlc"]  # glob patterns; default: every run metric
 
@@ -70,12 +70,14 @@ from truckdyn.units import to_si
 FORMAT = 1
 #: largest step of ``study.dt = "auto"`` (s), as ``truckdyn simulate --dt auto``
 AUTO_DT_MAX = 4e-3
+#: the same with ``study.scheme = "exponential"``
+AUTO_DT_MAX_EXP = 8e-3
 #: inputs that are not vehicle parameters
 SPECIAL = ("vehicle", "speed", "road_class")
 ROAD_CLASSES = "ABCDEFGH"
 STUDY_KEYS = {"name", "description", "vehicle", "speed", "road_class", "duration", "distance",
               "dt", "output_dt", "seeds", "metrics", "keep_time_histories", "chunk_size",
-              "structure", "start"}
+              "structure", "start", "scheme"}
 ROAD_KEYS = {"length", "dx", "method", "coherence"}
 SAMPLE_KEYS = {"n", "seed", "method", "params"}
 _NUMBER_START = re.compile(r"^\s*[-+]?(\d|\.\d)")
@@ -124,6 +126,9 @@ class StudySpec:
     dt_auto: bool = False
     #: the bridge or pavement every run crosses (``study.structure``), or None
     structure: StructureInfo | None = None
+    #: the integrator (``study.scheme``): ``"rk4"`` or ``"exponential"``
+    #: (:func:`truckdyn.solve.simulate.simulate`)
+    scheme: str = "rk4"
 
     # ------------------------------------------------------------------ identity
     def settings(self) -> dict[str, Any]:
@@ -134,6 +139,8 @@ class StudySpec:
                "metrics": self.metric_patterns}
         if self.structure is not None:  # (absent before structures: old fingerprints hold)
             out["structure"] = {"raw": self.structure.raw, "start": self.structure.start}
+        if self.scheme != "rk4":  # (absent for RK4: the fingerprints of older studies hold)
+            out["scheme"] = self.scheme
         return out
 
     @property
@@ -179,7 +186,7 @@ class StudySpec:
         """Plain data sent to the workers with every chunk of scenarios."""
         return {"vehicles": {k: v.payload() for k, v in self.vehicles.items()},
                 "dt": self.dt, "dt_auto": self.dt_auto, "output_dt": self.output_dt,
-                "road": self.road.as_dict(),
+                "scheme": self.scheme, "road": self.road.as_dict(),
                 "metrics": list(self.metrics), "keep": self.keep_time_histories,
                 "structure": None if self.structure is None else self.structure.payload()}
 
@@ -498,9 +505,13 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
         if "duration" in st else None
     distance = _quantity(st["distance"], "m", f"{label}: study.distance") \
         if "distance" in st else None
+    from truckdyn.solve.stiff import check_scheme
+
+    scheme = check_scheme(st.get("scheme", "rk4"), f"{label}: study.scheme")
     raw_dt = st.get("dt", "4 ms")
     dt_auto = isinstance(raw_dt, str) and raw_dt.strip().lower() == "auto"
-    dt = AUTO_DT_MAX if dt_auto else _quantity(raw_dt, "s", f"{label}: study.dt")
+    dt = ((AUTO_DT_MAX if scheme == "rk4" else AUTO_DT_MAX_EXP) if dt_auto
+          else _quantity(raw_dt, "s", f"{label}: study.dt"))
     output_dt = _quantity(st["output_dt"], "s", f"{label}: study.output_dt") \
         if "output_dt" in st else None
     if output_dt is not None and not dt_auto:
@@ -569,7 +580,7 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
         duration=duration, distance=distance, dt=dt, output_dt=output_dt, road=road,
         metric_patterns=list(pats) if pats is not None else None, metrics=[],
         keep_time_histories=keep, chunk_size=chunk, text=text, samples_info=samples_info,
-        dt_auto=dt_auto, structure=structure)
+        dt_auto=dt_auto, structure=structure, scheme=scheme)
     _check_structure(spec, label, dists)
     _check_vehicles(spec, label, study_dir, dists)
     return spec
@@ -626,7 +637,7 @@ def _check_vehicles(spec: StudySpec, label: str, study_dir: Path | None,
         try:
             model = build_model(info, {})
             if not spec.dt_auto:
-                check_time_step(model, spec.dt)
+                check_time_step(model, spec.dt, spec.scheme)
         except InputError as exc:
             raise InputError(f"{label}: vehicle '{src}': {exc}") from None
         checks = [(k, v) for k, vals in grid_values.items() for v in vals]

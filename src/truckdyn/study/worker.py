@@ -52,17 +52,18 @@ def get_model(settings: dict[str, Any], sc: dict[str, Any]) -> tuple[Any, float]
     v = settings["vehicles"][sc["vehicle"]]
     key = canonical_json([sc["vehicle"], v["raw"], v["laden"], v["linear"], sc["overrides"],
                           settings["dt"], bool(settings.get("dt_auto")),
-                          settings.get("output_dt")])
+                          settings.get("output_dt"), settings.get("scheme", "rk4")])
     got = _lru_get(_MODELS, key)
     if got is None:
         model = build_model(v, sc["overrides"])
         if model.x_static is None:
             model.equilibrium()
         dt = float(settings["dt"])
+        scheme = settings.get("scheme", "rk4")
         if settings.get("dt_auto"):
             out_dt = settings["output_dt"] or max(dt, 0.004)
-            dt = stable_step(model, dt, out_dt)
-        check_time_step(model, dt)
+            dt = stable_step(model, dt, out_dt, scheme)
+        check_time_step(model, dt, scheme)
         got = (model, dt)
         _lru_put(_MODELS, key, got, MODEL_CACHE)
     return got
@@ -158,10 +159,10 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
         start, travel = run_travel(model, sc["speed"], sc["duration"], structure,
                                    (settings.get("structure") or {}).get("start"))
         prof = get_road(settings, sc, model, travel, start)
-        kw: dict[str, Any] = {}
+        kw: dict[str, Any] = {"scheme": settings.get("scheme", "rk4")}
         length: dict[str, Any] = {"duration": sc["duration"]}
         if structure is not None:
-            kw = {"structure": structure, "start": start}
+            kw.update(structure=structure, start=start)
             if sc["duration"] is None:
                 length = {"distance": travel}
             if not structure.damping_diagonal:  # RK4 modes: their step limit with the tyres
