@@ -185,3 +185,20 @@ def test_cli_scheme_option(capsys: pytest.CaptureFixture[str]) -> None:
     assert rc == 2 and "rear.damper0" in err and "Traceback" not in err
     rc, out, err = run(capsys, "simulate", "two-axle-planar", "--scheme", "<b>x</b>")
     assert rc == 2 and "--scheme" in err and "Traceback" not in err
+
+
+def test_a_defective_fast_mode_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A fast mode whose left and right eigenvectors are orthogonal (a defective eigenvalue)
+    has no projection: the scheme refuses it with the step that RK4 would need, rather than
+    integrating with an ill-defined linear part."""
+    import truckdyn.solve.stiff as stiff
+
+    m = load_vehicle("three-axle-balanced-planar")
+    diag, lam, v, w = fast_block(m)
+    fast = int(np.argmax(np.abs(lam)))
+    w_bad = w.copy()
+    w_bad[fast] = np.inf  # what fast_block stores for a mode below COSINE_MIN
+    monkeypatch.setattr(stiff, "fast_block", lambda model: (diag, lam, v, w_bad))
+    with pytest.raises(InputError, match="not diagonalisable"):
+        stiff_data([m], 8e-3, "exponential")
+    stiff_data([m], 1e-3, "exponential")  # below the limit the mode stays in RK4's part

@@ -29,6 +29,10 @@ from truckdyn.solve.etd import StiffStep, stiff_step
 #: the two integration schemes of the engine
 SCHEMES = ("rk4", "exponential")
 
+#: smallest |cos| of the angle between a mode's left and right eigenvectors for the mode to go
+#: into the linear part (near 0: a defective eigenvalue, whose projection is ill-defined)
+COSINE_MIN = 1e-8
+
 #: modes with ``|lambda| dt`` above this go into the exponential scheme's linear part (RK4 is
 #: stable up to 2.8 on the imaginary axis and 2.78 on the real one: the rest is well inside)
 FAST_MODE_LIMIT = 1.0
@@ -75,6 +79,11 @@ def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
         lam, vl, vr = scipy.linalg.eig(jac[np.ix_(idx, idx)], left=True, right=True)
         wl = vl.conj().T
         norm = np.einsum("ij,ji->i", wl, vr)
+        # a defective (non-diagonalisable) eigenvalue has left and right vectors orthogonal:
+        # such a mode cannot go into the linear part (stiff_data refuses it if it is fast)
+        cosine = np.abs(norm) / np.maximum(np.linalg.norm(wl, axis=1)
+                                           * np.linalg.norm(vr, axis=0), 1e-300)
+        norm = np.where(cosine > COSINE_MIN, norm, np.inf)
         v = np.zeros((m, lam.size), complex)
         w = np.zeros((lam.size, m), complex)
         v[idx] = vr
@@ -116,6 +125,14 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
                                2 * n + os_ + np.arange(nsm)])
         # a conjugate pair once, its column of V doubled (its correction: twice one's real part)
         for i in np.flatnonzero((np.abs(lam) * dt > FAST_MODE_LIMIT) & (lam.imag >= 0)):
+            if not np.all(np.isfinite(wl[i])):
+                from truckdyn.errors import InputError
+
+                raise InputError(
+                    f"scheme 'exponential': vehicle '{m.name}' has a fast mode "
+                    f"(|lambda| = {abs(lam[i]):.4g} 1/s) whose static linearisation is not "
+                    f"diagonalisable, so it cannot be integrated exactly; use scheme 'rk4' or "
+                    f"dt <= {FAST_MODE_LIMIT / abs(lam[i]):.3g} s")
             v = np.zeros(size, complex)
             w = np.zeros(size, complex)
             v[rows] = vr[:, i] * (2.0 if lam[i].imag > 0 else 1.0)
