@@ -230,18 +230,34 @@ def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | 
 @njit(cache=True, inline="always")
 def phi123(z: float) -> tuple[float, float, float, float]:
     """``(exp z, phi1, phi2, phi3)`` of a real ``z``: ``phi3`` by its series for ``|z| < 1``
-    and the others by the upward recurrence ``phi_(k-1) = z phi_k + 1/(k-1)!``; beyond, the
-    downward ``phi_k = (phi_(k-1) - 1/(k-1)!) / z`` from ``exp z`` (at most a few ulps lost)."""
+    (Horner on ``1/(j + 3)!``, ``j <= 17``: the first term left out is below ``4e-19``; no
+    division, which in a loop would be a chain of them) and the others by the upward
+    recurrence ``phi_(k-1) = z phi_k + 1/(k-1)!``; beyond, the downward ``phi_k = (phi_(k-1)
+    - 1/(k-1)!) / z`` from ``exp z`` (at most a few ulps lost)."""
     if abs(z) < 1.0:
-        term = 1.0 / 6.0
-        p3 = term
-        for j in range(1, 20):
-            term *= z / (j + 3)
-            p3 += term
+        p3 = 4.110317623312165e-19
+        p3 = p3 * z + 8.22063524662433e-18
+        p3 = p3 * z + 1.5619206968586225e-16
+        p3 = p3 * z + 2.8114572543455206e-15
+        p3 = p3 * z + 4.779477332387385e-14
+        p3 = p3 * z + 7.647163731819816e-13
+        p3 = p3 * z + 1.1470745597729725e-11
+        p3 = p3 * z + 1.6059043836821613e-10
+        p3 = p3 * z + 2.08767569878681e-09
+        p3 = p3 * z + 2.505210838544172e-08
+        p3 = p3 * z + 2.755731922398589e-07
+        p3 = p3 * z + 2.7557319223985893e-06
+        p3 = p3 * z + 2.48015873015873e-05
+        p3 = p3 * z + 0.0001984126984126984
+        p3 = p3 * z + 0.001388888888888889
+        p3 = p3 * z + 0.008333333333333333
+        p3 = p3 * z + 0.041666666666666664
+        p3 = p3 * z + 0.16666666666666666
         p2 = z * p3 + 0.5
         p1 = z * p2 + 1.0
         return z * p1 + 1.0, p1, p2, p3
     ez = math.exp(z)
-    p1 = (ez - 1.0) / z
-    p2 = (p1 - 1.0) / z
-    return ez, p1, p2, (p2 - 0.5) / z
+    iz = 1.0 / z
+    p1 = (ez - 1.0) * iz
+    p2 = (p1 - 1.0) * iz
+    return ez, p1, p2, (p2 - 0.5) * iz
