@@ -13,6 +13,7 @@ dispatch of :mod:`truckdyn.components.dispatch`): ``$TRUCKDYN_CACHE_DIR``, else
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -91,15 +92,24 @@ def stored_json(rel: str) -> object | None:
         return None
 
 
-def store_json(rel: str, obj: object) -> None:
+def store_json(rel: str, obj: object, keep: int | None = None) -> None:
     """Write ``obj`` as the JSON document ``rel`` in :func:`cache_dir`, atomically (a temporary
-    file renamed over it); floats keep their repr, so they read back exactly. No cache folder
-    is no error."""
+    file renamed over it); floats keep their repr, so they read back exactly. ``keep``: at most
+    that many documents stay in the folder of ``rel`` (the least recently written go), so that
+    a study of many vehicle variants cannot fill the disk. No cache folder is no error."""
     try:
         path = cache_dir() / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         tmp.write_text(json.dumps(obj), encoding="utf-8")
         os.replace(tmp, path)
+        if keep is not None:
+            docs = [e for e in os.scandir(path.parent)
+                    if e.name.endswith(".json") and not e.name.startswith(".")]
+            if len(docs) > keep:
+                docs.sort(key=lambda e: e.stat().st_mtime_ns)
+                for e in docs[: len(docs) - keep]:
+                    with contextlib.suppress(OSError):
+                        os.unlink(e.path)
     except OSError:
         pass

@@ -67,7 +67,7 @@ def jacobian(model: VehicleModel, eps: float = 1e-7) -> np.ndarray:
     if jac is not None and jac.shape == (m, m) and np.all(np.isfinite(jac)):
         return jac
     jac = _jacobian(model, eps)
-    store_json(key, jac.tolist())
+    store_json(key, jac.tolist(), keep=CACHE_KEEP)
     return jac
 
 
@@ -182,6 +182,10 @@ def _explicit_time_constants(model: VehicleModel, scheme: str) -> list[tuple[flo
 
     exact = relaxing_elements(model)
     return [(t, name) for t, name in taus if name not in exact]
+
+
+#: most Jacobians kept in the cache folder (a few tens of kB each)
+CACHE_KEEP = 256
 
 
 def check_time_step(model: VehicleModel, dt: float, scheme: str = "rk4") -> None:

@@ -522,4 +522,4 @@ def _store_equilibrium(key: str, q: np.ndarray, f_lev: np.ndarray) -> None:
     from truckdyn._jitcache import store_json
 
     store_json(f"equilibria/{key}.json", {"q": [float(x) for x in q],
-                                          "f_lev": [float(x) for x in f_lev]})
+                                          "f_lev": [float(x) for x in f_lev]}, keep=1024)

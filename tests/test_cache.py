@@ -1,0 +1,64 @@
+"""The JSON documents truckdyn keeps in its cache folder: bounded, atomic, and only shortcuts.
+
+Oracles: a fresh solve of the same model (a kept or a tampered equilibrium gives the same
+static state), the count of documents left (bounded), a fresh finite-difference Jacobian.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from truckdyn import _jitcache
+
+
+@pytest.fixture
+def folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setattr(_jitcache, "cache_dir", lambda: tmp_path)
+    return tmp_path
+
+
+def test_store_keeps_the_newest_documents(folder: Path) -> None:
+    for i in range(10):
+        _jitcache.store_json(f"things/{i}.json", {"i": i}, keep=3)
+        os.utime(folder / "things" / f"{i}.json", ns=(i * 10**9, i * 10**9))
+    left = sorted(p.name for p in (folder / "things").iterdir())
+    assert left == ["7.json", "8.json", "9.json"]
+    assert _jitcache.stored_json("things/9.json") == {"i": 9}
+    assert _jitcache.stored_json("things/0.json") is None
+    (folder / "things" / "bad.json").write_text("{not json")
+    assert _jitcache.stored_json("things/bad.json") is None
+
+
+def test_kept_equilibrium_is_checked_before_use(folder: Path) -> None:
+    from truckdyn.vehicle import load_vehicle
+
+    fresh = load_vehicle("three-axle-balanced-planar")  # solved, and kept in the folder
+    docs = list((folder / "equilibria").glob("*.json"))
+    assert len(docs) == 1
+    again = load_vehicle("three-axle-balanced-planar")  # from the kept document
+    np.testing.assert_array_equal(again.q_static, fresh.q_static)
+    np.testing.assert_array_equal(again.s_static, fresh.s_static)
+    doc = json.loads(docs[0].read_text())
+    doc["q"] = [x + 0.01 for x in doc["q"]]  # 1 cm off: does not balance the weight
+    docs[0].write_text(json.dumps(doc))
+    tampered = load_vehicle("three-axle-balanced-planar")
+    np.testing.assert_allclose(tampered.q_static, fresh.q_static, rtol=1e-9, atol=1e-12)
+
+
+def test_kept_jacobian_equals_a_fresh_one(folder: Path) -> None:
+    from truckdyn.solve.stability import _jacobian, jacobian
+    from truckdyn.vehicle import load_vehicle
+
+    m = load_vehicle("two-axle-planar")
+    a = jacobian(m)
+    assert len(list((folder / "jacobians").glob("*.json"))) == 1
+    np.testing.assert_array_equal(jacobian(m), a)
+    np.testing.assert_array_equal(_jacobian(m, 1e-7), a)
+    m2 = load_vehicle("two-axle-planar-unladen")  # another model: another document
+    jacobian(m2)
+    assert len(list((folder / "jacobians").glob("*.json"))) == 2
