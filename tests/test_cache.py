@@ -62,3 +62,28 @@ def test_kept_jacobian_equals_a_fresh_one(folder: Path) -> None:
     m2 = load_vehicle("two-axle-planar-unladen")  # another model: another document
     jacobian(m2)
     assert len(list((folder / "jacobians").glob("*.json"))) == 2
+
+
+def test_equilibrium_key_sees_every_digit_of_a_table() -> None:
+    """Two components whose tables differ in the 12th digit have different keys (a numpy repr
+    would round them to the same text), and equal ones the same key."""
+    from dataclasses import dataclass
+    from types import SimpleNamespace
+
+    from truckdyn.vehicle.model import _equilibrium_key
+
+    @dataclass(frozen=True)
+    class Table:
+        v: np.ndarray
+        gain: float
+
+    def key(table: np.ndarray) -> str:
+        model = SimpleNamespace(elements=[SimpleNamespace(component=Table(table, 2.0))])
+        return _equilibrium_key(model, np.eye(2), np.ones(2), [], 1e-9)
+
+    a = np.linspace(0.0, 1.0, 2000)
+    b = a.copy()
+    b[1234] += 1e-12
+    assert repr(Table(a, 2.0)) == repr(Table(b, 2.0))
+    assert key(a) != key(b)
+    assert key(a) == key(a.copy())

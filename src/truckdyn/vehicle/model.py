@@ -487,14 +487,47 @@ def linearized(model: VehicleModel, amplitude: float = 0.01, frequency: float = 
 
 def _equilibrium_key(model: VehicleModel, gm: np.ndarray, w: np.ndarray, lev: list[int],
                      tol: float) -> str:
-    """Hash of everything a model's static equilibrium depends on: its kinematic rows, its
-    generalised weight, every element's component (its full parameter repr) and levelling."""
+    """Hash of everything a model's static equilibrium depends on: the sources of the element
+    models and of this module, the kinematic rows, the generalised weight, every element's
+    component (each field: arrays by their bytes, since a numpy repr rounds and elides) and
+    levelling. The same key means the same solve, so a kept equilibrium is the very result a
+    solve would give now."""
+    import dataclasses
     import hashlib
+    from pathlib import Path
 
-    h = hashlib.sha256()
+    from truckdyn._jitcache import digest
+
+    h = hashlib.sha256(digest().encode())
+    h.update(Path(__file__).read_bytes())
     h.update(np.ascontiguousarray(gm, dtype=float).tobytes())
     h.update(np.ascontiguousarray(w, dtype=float).tobytes())
-    h.update(repr((tol, lev, [repr(e.component) for e in model.elements])).encode())
+    h.update(repr((tol, lev)).encode())
+
+    def feed(v: Any) -> None:
+        if isinstance(v, np.ndarray):
+            h.update(f"array{v.dtype}{v.shape}".encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        elif dataclasses.is_dataclass(v) and not isinstance(v, type):
+            h.update(f"<{type(v).__qualname__}".encode())
+            for f in dataclasses.fields(v):
+                h.update(f.name.encode())
+                feed(getattr(v, f.name))
+            h.update(b">")
+        elif isinstance(v, list | tuple):
+            h.update(f"[{len(v)}".encode())
+            for x in v:
+                feed(x)
+        elif isinstance(v, dict):
+            h.update(f"{{{len(v)}".encode())
+            for k in sorted(v, key=repr):
+                h.update(repr(k).encode())
+                feed(v[k])
+        else:
+            h.update(repr(v).encode())
+
+    for e in model.elements:
+        feed(e.component)
     return h.hexdigest()[:32]
 
 
