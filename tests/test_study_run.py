@@ -417,6 +417,9 @@ def test_study_with_the_exponential_scheme(tmp_path: Path) -> None:
     road = get_road(spec.worker_settings(), sc, model)
     ds = simulate(model, road, sc["speed"], duration=3.0, dt=8e-3, check_dt=False,
                   seed=sc["seed"], scheme="exponential")
+    # to 1e-9, not bit for bit: in one full CI run the worker's row and this process's run
+    # differed by 1e-12 relative (not reproduced here: the test alone, with its file or after
+    # the whole suite before it gives the same bits; the RK4 rows above are compared exactly)
     for k, v in flatten_metrics(ds, spec.metrics).items():
-        assert df.loc[sc["id"], k] == v, k
+        assert df.loc[sc["id"], k] == pytest.approx(v, rel=1e-9), k
     assert df.loc[sc["id"], "dt_s"] == 8e-3
