@@ -227,6 +227,10 @@ def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | 
                      np.ascontiguousarray(didx), np.ascontiguousarray(delm))
 
 
+#: ``1/(j + 3)!`` for ``j = 17 .. 0`` (Horner's order): phi3's series
+_PHI3_SERIES = tuple(1.0 / math.factorial(j + 3) for j in range(17, -1, -1))
+
+
 @njit(cache=True, inline="always")
 def phi123(z: float) -> tuple[float, float, float, float]:
     """``(exp z, phi1, phi2, phi3)`` of a real ``z``: ``phi3`` by its series for ``|z| < 1``
@@ -235,24 +239,9 @@ def phi123(z: float) -> tuple[float, float, float, float]:
     recurrence ``phi_(k-1) = z phi_k + 1/(k-1)!``; beyond, the downward ``phi_k = (phi_(k-1)
     - 1/(k-1)!) / z`` from ``exp z`` (at most a few ulps lost)."""
     if abs(z) < 1.0:
-        p3 = 4.110317623312165e-19
-        p3 = p3 * z + 8.22063524662433e-18
-        p3 = p3 * z + 1.5619206968586225e-16
-        p3 = p3 * z + 2.8114572543455206e-15
-        p3 = p3 * z + 4.779477332387385e-14
-        p3 = p3 * z + 7.647163731819816e-13
-        p3 = p3 * z + 1.1470745597729725e-11
-        p3 = p3 * z + 1.6059043836821613e-10
-        p3 = p3 * z + 2.08767569878681e-09
-        p3 = p3 * z + 2.505210838544172e-08
-        p3 = p3 * z + 2.755731922398589e-07
-        p3 = p3 * z + 2.7557319223985893e-06
-        p3 = p3 * z + 2.48015873015873e-05
-        p3 = p3 * z + 0.0001984126984126984
-        p3 = p3 * z + 0.001388888888888889
-        p3 = p3 * z + 0.008333333333333333
-        p3 = p3 * z + 0.041666666666666664
-        p3 = p3 * z + 0.16666666666666666
+        p3 = 0.0
+        for c in _PHI3_SERIES:
+            p3 = p3 * z + c
         p2 = z * p3 + 0.5
         p1 = z * p2 + 1.0
         return z * p1 + 1.0, p1, p2, p3
