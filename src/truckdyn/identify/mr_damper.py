@@ -112,6 +112,25 @@ _V0_MAX = 0.5     # largest v0 / v_max
 _BW_MAX_NSUB = 16
 
 
+
+def _fit_free(residual: Any, x0: np.ndarray, free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+              jac: Any = None, **options: Any) -> tuple[np.ndarray, Any]:
+    """Bounded least squares (scipy's trust-region reflective) of the parameters ``free`` of
+    ``x0`` (clipped into ``[lo, hi]``), the others held; ``jac`` (of the full vector) is
+    restricted to the free columns. Returns the full vector and scipy's result."""
+    x0 = np.clip(x0, lo, hi)
+
+    def full(z: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = z
+        return x
+
+    if jac is not None:
+        options["jac"] = lambda z: jac(full(z))[:, free]
+    sol = least_squares(lambda z: residual(full(z)), x0[free], bounds=(lo[free], hi[free]),
+                        method="trf", x_scale=1.0, **options)
+    return full(sol.x), sol
+
 class _MRData:
     """Tests concatenated, with the current of each sample."""
 
@@ -222,18 +241,7 @@ class _Bingham:
 
     def solve(self, q0: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, Any]:
         """Bounded least squares of the free scaled parameters from ``q0``."""
-        q0 = np.clip(q0, self.lo, self.hi)
-
-        def full(z: np.ndarray) -> np.ndarray:
-            q = q0.copy()
-            q[free] = z
-            return q
-
-        sol = least_squares(lambda z: self.residual(full(z)), q0[free],
-                            jac=lambda z: self.jac(full(z))[:, free],
-                            bounds=(self.lo[free], self.hi[free]), method="trf",
-                            x_scale=1.0, max_nfev=200)
-        return full(sol.x), sol
+        return _fit_free(self.residual, q0, free, self.lo, self.hi, jac=self.jac, max_nfev=200)
 
 
 def _per_current(d: _MRData, v0s: np.ndarray) -> list[dict[str, float]]:
@@ -520,18 +528,8 @@ class _BoucWen:
         return r
 
     def solve(self, th0: np.ndarray, free: np.ndarray, max_nfev: int) -> tuple[np.ndarray, Any]:
-        th0 = np.clip(th0, self.lo, self.hi)
-
-        def full(z: np.ndarray) -> np.ndarray:
-            th = th0.copy()
-            th[free] = z
-            return th
-
-        sol = least_squares(lambda z: self.residual(full(z)), th0[free],
-                            bounds=(self.lo[free], self.hi[free]), method="trf",
-                            diff_step=1e-5, x_scale=1.0, max_nfev=max_nfev, ftol=1e-8,
-                            xtol=1e-8)
-        return full(sol.x), sol
+        return _fit_free(self.residual, th0, free, self.lo, self.hi, diff_step=1e-5,
+                         max_nfev=max_nfev, ftol=1e-8, xtol=1e-8)
 
     def jac(self, th: np.ndarray, free: np.ndarray) -> np.ndarray:
         """Central-difference Jacobian of the residuals in ``theta`` (free columns)."""
