@@ -28,7 +28,7 @@ import numpy as np
 from truckdyn.road.generate import generate_profile
 from truckdyn.solve.simulate import simulate
 from truckdyn.solve.stability import check_time_step
-from truckdyn.solve.summary import run_metrics
+from truckdyn.solve.summary import flatten, run_metrics
 from truckdyn.vehicle import load_vehicle
 from truckdyn.vehicle.library import _library_files
 
@@ -36,14 +36,9 @@ ARTIC = "five-axle-artic-spatial"
 SPEED = 80 / 3.6
 
 
-def _flat(d: dict, prefix: str = "") -> dict[str, float]:
-    out: dict[str, float] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        elif isinstance(v, float) and "rms" in k:
-            out[prefix + k] = v
-    return out
+def _flat(metrics: dict) -> dict[str, float]:
+    """The RMS entries of the run metrics, by dotted name."""
+    return {k: v for k, v in flatten(metrics).items() if "rms" in k.rsplit(".", 1)[-1]}
 
 
 def best_of(fn, n: int = 3) -> float:

@@ -24,7 +24,7 @@ from truckdyn.errors import InputError
 from truckdyn.road.generate import generate_profile
 from truckdyn.solve.simulate import simulate
 from truckdyn.solve.stability import check_time_step
-from truckdyn.solve.summary import run_metrics
+from truckdyn.solve.summary import flatten, run_metrics
 from truckdyn.vehicle import load_vehicle
 from truckdyn.vehicle.library import library_names
 
@@ -34,14 +34,9 @@ STEPS = (2e-3, 4e-3, 8e-3, 16e-3)
 TARGET = 0.005
 
 
-def _rms_metrics(d: dict, prefix: str = "") -> dict[str, float]:
-    out: dict[str, float] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_rms_metrics(v, f"{prefix}{k}."))
-        elif isinstance(v, float) and "rms" in k:
-            out[prefix + k] = v
-    return out
+def _rms_metrics(metrics: dict) -> dict[str, float]:
+    """The RMS entries of the run metrics, by dotted name."""
+    return {k: v for k, v in flatten(metrics).items() if "rms" in k.rsplit(".", 1)[-1]}
 
 
 def _force_rms(ds) -> np.ndarray:
