@@ -165,7 +165,9 @@ def test_stacked_vehicles_equal_separate_runs(road: object) -> None:
 
 def test_auto_step_goes_to_8_ms(road: object) -> None:
     m = load_vehicle("two-axle-planar")
-    assert stable_step(m, 4e-3, 4e-3) < 4e-3 + 1e-12
+    # RK4 is held below 8 ms by the dampers' series springs (tau 2.13 ms: dt <= 5.6 ms, so 4 ms
+    # divides the 8 ms record); the exponential scheme takes them exactly
+    assert stable_step(m, 8e-3, 8e-3) == pytest.approx(4e-3)
     assert stable_step(m, 8e-3, 8e-3, "exponential") == pytest.approx(8e-3)
     ds = simulate(m, road, SPEED, duration=2.0, dt="auto", scheme="exponential")
     assert ds.attrs["dt_s"] == pytest.approx(8e-3)
