@@ -25,7 +25,9 @@ internal states, ``phi`` the structure's mass-normalised mode shapes (zero on ri
 ``u_a`` the command a controller writes into its controlled element's row (a damping
 coefficient or a force, from the desired force ``F_d,a`` and the damper's relative velocity
 ``v_r,a``; :mod:`truckdyn.control.kernels`). They
-are integrated with the classical fourth-order Runge-Kutta method at a fixed step ``dt``; the
+are integrated with the classical fourth-order Runge-Kutta method at a fixed step ``dt``
+(or, with an exponential scheme ``xs`` on, by ETDRK4 on RK4's stages, the relaxing element
+states and the fast modes in its exact linear part: :mod:`truckdyn.solve.stiff`); the
 road is sampled at the stage times exactly (the profile is linear between its points), so the
 kinks of lift-off, bilinear dampers and hysteresis reversals cost accuracy only locally. Road
 inputs are interpolated inside the kernel from the profile rows (:class:`RoadData`), so memory
@@ -232,7 +234,9 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
               rec_every: int, q_init: np.ndarray, qd_init: np.ndarray, out: Outputs) -> None:
     """Integrate ``nsteps`` steps; record every ``rec_every`` steps (see module docstring).
 
-    The vehicles' coordinates and element states by the classical RK4; the structures' modes
+    The vehicles' coordinates and element states by the classical RK4 (``xs`` off:
+    :data:`RK4_STEP`), or with ``xs`` on by ETDRK4 with the relaxing states and the fast modes
+    of :class:`~truckdyn.solve.etd.StiffStep` exact; the structures' modes
     by ETDRK4 with their exact propagators (``ms``, :func:`truckdyn.solve.etd.modal_step` for
     ``dt``; the same stages), so no mode limits the step, or by RK4 for a structure with a full
     damping block (``ms.etd == 0``). The controllers ``ctl`` (:mod:`truckdyn.control.kernels`)
