@@ -428,20 +428,27 @@ def _state_jacobian(vm: EngineModel, xs: StiffStep, h: float, st: np.ndarray, ds
         o = vm.soff[e]
         s0 = st[j]
         d = 1e-7 * (abs(s0) + h * abs(ds[j])) + 1e-14
-        st[j] = s0 + d
-        element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
+        sp = s0 + h * ds[j]
+        b = ds[j]
+        lam = 0.0
+        # one inlined copy of the element dispatch for the (up to) three evaluations: at
+        # s0 + d; if that slope is not negative, at Euler's end sp and at sp + dp
+        for it in range(3):
+            if it == 0:
+                st[j] = s0 + d
+            elif it == 1:
+                st[j] = sp
+            else:
+                d = 1e-7 * (abs(sp) + h * abs(b)) + 1e-14
+                st[j] = sp + d
+            element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
+            if it == 1:
+                b = dsx[j]
+                continue
+            lam = (dsx[j] - b) / d
+            if lam < 0.0:
+                break
         st[j] = s0
-        lam = (dsx[j] - ds[j]) / d
-        if not lam < 0.0:  # e.g. on a plateau of its law: the slope at Euler's end state
-            sp = s0 + h * ds[j]
-            st[j] = sp
-            element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
-            b = dsx[j]
-            dp = 1e-7 * (abs(sp) + h * abs(b)) + 1e-14
-            st[j] = sp + dp
-            element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, o, dsx)
-            st[j] = s0
-            lam = (dsx[j] - b) / dp
         if not lam < 0.0:
             wk.lam[j] = 0.0
             continue
