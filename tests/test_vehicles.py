@@ -159,10 +159,10 @@ def test_a_new_vehicle_does_not_compile_the_engine_again() -> None:
 
     road = generate_profile(road_class="C", length=300.0, n_tracks=2, track_width=2.0, seed=2)
     simulate(load_vehicle("quarter-truck"), road, 20.0, duration=0.5, dt=2e-3)
-    n_sig = len(engine.integrate.signatures)
+    n_sig = len(engine._integrate.signatures)
     for name in ("three-axle-balanced-spatial", "two-axle-planar-seat-linear-unladen"):
         simulate(load_vehicle(name), road, 20.0, duration=0.5, dt=5e-4)
-    assert len(engine.integrate.signatures) == n_sig
+    assert len(engine._integrate.signatures) == n_sig
 
 
 def test_cab_on_mounts_carries_cab_and_seat() -> None:
@@ -433,7 +433,7 @@ def test_engine_step_loop_has_no_reference_counting() -> None:
     out = engine.make_outputs(nsteps + 1, n, ne, nc)
     q, qd = z(n + 1), z(n + 1)
     engine._steps(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
-                  engine.NO_MODAL_STEP, engine.RK4_STEP, nstate, 1e-3, nsteps, 1, q, qd, st,
+                  engine.NO_MODAL_STEP, None, nstate, 1e-3, nsteps, 1, q, qd, st,
                   z(0), z(0), wk, out)
     assert out.status[0] == engine.OK
     assert np.abs(out.q).max() < 1e-9 and np.abs(out.qdd).max() < 1e-9

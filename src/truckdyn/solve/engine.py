@@ -228,7 +228,6 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
                     etadd[i] = a
 
 
-@njit(cache=True, fastmath=FASTMATH)
 def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
               ms: ModalStep, xs: StiffStep, nstate: int, s_init: np.ndarray, dt: float, nsteps: int,
               rec_every: int, q_init: np.ndarray, qd_init: np.ndarray, out: Outputs) -> None:
@@ -249,9 +248,23 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     force became non-finite, or a coordinate left +-10 m (rad) or its rate +-1000 m/s, at that
     step; element ``ne + j`` names coordinate ``j``).
 
-    This function allocates the work arrays; the steps run in :func:`_steps`, compiled without
-    numba's reference-counting runtime.
+    The exponential scheme's code is compiled only when it is used: with ``xs`` off,
+    :func:`_integrate` gets ``None`` in its place, and numba prunes every branch on it before
+    inlining, so that a run by RK4 compiles, loads and runs none of it (the two variants are
+    separate compiled signatures of one function). :func:`_integrate` allocates the work
+    arrays; the steps run in :func:`_steps`, compiled without numba's reference-counting
+    runtime.
     """
+    _integrate(vm, ctl, rd, sd, ms, xs if xs.on != 0 else None, nstate, s_init, dt, nsteps,
+               rec_every, q_init, qd_init, out)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
+               ms: ModalStep, xs: StiffStep | None, nstate: int, s_init: np.ndarray, dt: float,
+               nsteps: int, rec_every: int, q_init: np.ndarray, qd_init: np.ndarray,
+               out: Outputs) -> None:
+    """The work arrays and the step loop of :func:`integrate` (``xs`` None: RK4)."""
     n = q_init.shape[0]
     ne = vm.kind.shape[0]
     nin = rd.prof.shape[0]
@@ -263,7 +276,10 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     qd[:n] = qd_init
     st = np.zeros(ns)
     st[:nstate] = s_init[:nstate]
-    wk = make_work(n, ns, ne, nin, nm, xs.lam.shape[0])
+    nr = 0
+    if xs is not None:
+        nr = xs.lam.shape[0]
+    wk = make_work(n, ns, ne, nin, nm, nr)
     _steps(vm, ctl, rd, sd, ms, xs, nstate, dt, nsteps, rec_every, q, qd, st,
            np.zeros(nm), np.zeros(nm), wk, out)
 
@@ -507,12 +523,13 @@ def _exp_diagonal_end(xs: StiffStep, st: np.ndarray, wk: Work) -> None:
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-           ms: ModalStep, xs: StiffStep, nstate: int, dt: float, nsteps: int, rec_every: int,
+           ms: ModalStep, xs: StiffStep | None, nstate: int, dt: float, nsteps: int, rec_every: int,
            q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
            wk: Work, out: Outputs) -> None:
     """The step loop of :func:`integrate`: the four RK4 stages in one loop around one inlined
     right-hand side (one copy of the element dispatch; every array stays in registers or
-    cache, no call per stage), allocating nothing."""
+    cache, no call per stage), allocating nothing. The exponential scheme ``xs`` adds its
+    corrections to the stages; with ``xs`` None (RK4) numba prunes that code before inlining."""
     n = q.shape[0] - 1
     ne = vm.kind.shape[0]
     nin = rd.prof.shape[0]
@@ -560,7 +577,7 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                     vs[k, j] = qd[j] + c * acc[k - 1, j]
                 for j in range(nstate):
                     stt[j] = st[j] + c * dst[k - 1, j]
-                if xs.on != 0:
+                if xs is not None:
                     _exp_stage(k, h, xs, st, qt, vs, stt, wk)
                 for m in range(nm):
                     if ms.etd[m] != 0:
@@ -582,7 +599,7 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                         wk.etad_a[m] = ev[1, m]
             _rhs(qt, vs[k], stt, et, ev[k], hk, vm, cc, cv, rd, sd, zr, wk.zrd, wk.phi,
                  wk.dphi, wk.on, wk.gen, acc[k], dst[k], ea[k], xe, fe, ve)
-            if xs.on != 0:
+            if xs is not None:
                 if k == 0 and xs.sflag != 0:
                     _state_jacobian(vm, xs, h, stt, dst[0], xe, ve, wk)
                 _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], wk)
@@ -629,14 +646,14 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                 rec += 1
             if step == nsteps:
                 return
-        if xs.on != 0:
+        if xs is not None:
             _exp_diagonal_end(xs, st, wk)
         for j in range(n):
             q[j] += h / 6.0 * (vs[0, j] + 2.0 * vs[1, j] + 2.0 * vs[2, j] + vs[3, j])
             qd[j] += h / 6.0 * (acc[0, j] + 2.0 * acc[1, j] + 2.0 * acc[2, j] + acc[3, j])
         for j in range(nstate):
             st[j] += h / 6.0 * (dst[0, j] + 2.0 * dst[1, j] + 2.0 * dst[2, j] + dst[3, j])
-        if xs.on != 0:
+        if xs is not None:
             _exp_update(h, xs, q, qd, st, wk)
         for m in range(nm):
             if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
