@@ -17,14 +17,23 @@ evaluator::
 so ``"9**9**9 m/s"``, ``"2*3 m"`` or ``"m^(1/2)"`` fail at once; the length of a string is
 bounded (:data:`MAX_LENGTH`). Only after the grammar accepted a string are its unit names
 looked up in pint's registry (https://pint.readthedocs.io), one name at a time.
+
+pint converts a multiplicative unit by one factor, ``value * factor``. The factors pint gave
+are kept in a small JSON table in truckdyn's cache folder (:func:`truckdyn._jitcache.cache_dir`,
+named by the pint version and this module's source), so that a later process converts the
+same units to the same bits without importing pint and building its registry (a fifth of a
+second at every command's start). A unit with an offset (``degC``) is never kept, and a unit
+not in the table, a wrong dimension or an unknown name goes through pint as before.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import numbers
 import re
 from functools import lru_cache
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from truckdyn.errors import InputError
@@ -38,6 +47,8 @@ MAX_LENGTH = 64
 MAX_EXPONENT = 12.0
 #: most unit factors in one unit expression
 MAX_FACTORS = 8
+#: most conversion factors kept in the cache folder's table (a bound on its size)
+MAX_KEPT_FACTORS = 2048
 
 _UREG: pint.UnitRegistry | None = None
 
@@ -218,18 +229,79 @@ def _si(si_unit: str) -> Any:
     return _unit_of(tuple(parse_unit(si_unit, "SI unit")), "SI unit")
 
 
-def _convert(value: float, factors: list[tuple[str, float]], si_unit: str, what: str,
-             text: str) -> float:
+def _factor_key(factors: list[tuple[str, float]], si_unit: str) -> str:
+    return " ".join(f"{name}^{exp!r}" for name, exp in factors) + " -> " + si_unit
+
+
+@lru_cache(maxsize=1)
+def _table_name() -> str:
+    """The kept table's path in the cache folder: by pint's version and this module's source
+    (its registry options and definitions), so a change of either starts a new table."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        pint_version = version("pint")
+    except PackageNotFoundError:  # pragma: no cover - pint is a dependency
+        pint_version = "unknown"
+    h = hashlib.sha256(pint_version.encode())
+    h.update(Path(__file__).read_bytes())
+    return f"units/factors-{h.hexdigest()[:16]}.json"
+
+
+@lru_cache(maxsize=1)
+def _kept_factors() -> dict[str, float]:
+    """The conversion factors kept by earlier processes (only finite positive floats are
+    taken from the file; anything else in it is ignored)."""
+    from truckdyn._jitcache import stored_json
+
+    doc = stored_json(_table_name())
+    if not isinstance(doc, dict):
+        return {}
+    return {k: v for k, v in doc.items() if isinstance(k, str) and type(v) is float
+            and math.isfinite(v) and v > 0.0}
+
+
+def _keep_factor(key: str, factor: float) -> None:
+    from truckdyn._jitcache import store_json
+
+    kept = _kept_factors()
+    if len(kept) >= MAX_KEPT_FACTORS or not (math.isfinite(factor) and factor > 0.0):
+        return
+    kept[key] = factor
+    store_json(_table_name(), kept)
+
+
+def _pint_factor(factors: list[tuple[str, float]], si_unit: str, what: str,
+                 text: str) -> tuple[float, bool]:
+    """pint's factor from the unit to ``si_unit`` and whether the unit is multiplicative
+    (its conversion is ``value * factor``); the errors of a wrong dimension here."""
     pint = _import_pint()
 
     unit = _unit_of(tuple(factors), what)
     target = _si(si_unit)
+    one = ureg().Quantity(1.0, unit)
     try:
-        q = ureg().Quantity(value, unit).to(target)
+        factor = float(one.to(target).magnitude)
     except pint.DimensionalityError:
-        dim = ureg().Quantity(1.0, unit).dimensionality
-        raise InputError(f"{what}: {text!r} has units of {dim}, expected {si_unit}") from None
-    out = float(q.magnitude)
+        raise InputError(f"{what}: {text!r} has units of {one.dimensionality}, expected "
+                         f"{si_unit}") from None
+    return factor, bool(one._is_multiplicative)
+
+
+def _convert(value: float, factors: list[tuple[str, float]], si_unit: str, what: str,
+             text: str) -> float:
+    key = _factor_key(factors, si_unit)
+    factor = _kept_factors().get(key)
+    if factor is not None:
+        out = value * factor  # what pint computes for a multiplicative unit, bit for bit
+    else:
+        factor, multiplicative = _pint_factor(factors, si_unit, what, text)
+        if multiplicative:
+            out = value * factor
+            _keep_factor(key, factor)
+        else:  # an offset unit (degC): pint's whole conversion
+            out = float(ureg().Quantity(value, _unit_of(tuple(factors), what))
+                        .to(_si(si_unit)).magnitude)
     if not math.isfinite(out):
         raise InputError(f"{what}: {text!r} is out of range")
     return out
