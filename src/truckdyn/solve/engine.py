@@ -55,9 +55,11 @@ from truckdyn.structure.kernels import foundation_forces, shapes_at
 
 _jitcache.refresh(__file__)
 
-#: LLVM fast-math flags of the engine loops: reassociation and contraction let the kinematic
-#: products vectorise (about 6 % faster); no 'nnan'/'ninf', so the divergence check stays exact
-FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
+#: LLVM fast-math flags of the engine loops: contraction (FMA) and no signed zeros; no
+#: reassociation, which let LLVM turn every short kinematic sum (2-6 terms) into AVX-512
+#: gathers with a horizontal add, slower than the scalar sums (measured: the trucks 2-10 %
+#: faster without, BENCHMARKS.md); no 'nnan'/'ninf', so the divergence check stays exact
+FASTMATH = {"contract", "nsz", "arcp"}
 
 #: The right-hand side is compiled without numba's reference-counting runtime (NRT,
 #: :data:`~truckdyn.components.kernels.NO_NRT`): it allocates nothing, and with the runtime on,
@@ -84,6 +86,29 @@ class EngineModel(NamedTuple):
     h_idx: np.ndarray  # (ne, wh) int64 coordinates of column e of M^-1 G^T (padding: n)
     h_val: np.ndarray  # (ne, wh) its coefficients (padding: 0)
     a0: np.ndarray  # (n,) M^-1 W, m/s^2 (rad/s^2)
+    hr_ptr: np.ndarray  # (n + 1,) int64: H by rows, row i in hr_ptr[i]:hr_ptr[i + 1]
+    hr_e: np.ndarray  # (nnz,) int64 element of each entry (ascending within a row)
+    hr_v: np.ndarray  # (nnz,) its coefficient
+    g_n: np.ndarray  # (ne,) int64 nonzeros of row e of G (its first entries; the rest padding)
+
+
+def h_rows(h_idx: np.ndarray, h_val: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
+    """``H = M^-1 G^T`` by rows from its padded columns: ``(ptr, e, v)``, row ``i`` (coordinate
+    ``i``) in ``ptr[i]:ptr[i + 1]``, its elements in ascending order, so that summing a row
+    subtracts the element forces in the order the element loop computes them (padding, at the
+    sink slot ``n``, and zeros left out)."""
+    ne, w = h_idx.shape
+    e_of = np.repeat(np.arange(ne, dtype=np.int64), w)
+    i_of = h_idx.reshape(-1)
+    v_of = h_val.reshape(-1)
+    keep = (i_of < n) & (v_of != 0.0)
+    e_of, i_of, v_of = e_of[keep], i_of[keep], v_of[keep]
+    order = np.lexsort((e_of, i_of))  # by row, then by element
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(ptr, i_of + 1, 1)
+    return (np.cumsum(ptr), np.ascontiguousarray(e_of[order]),
+            np.ascontiguousarray(v_of[order], dtype=float))
 
 
 class RoadData(NamedTuple):
@@ -166,8 +191,6 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     n = q.shape[0] - 1  # the last slot is the padding sink (always zero in q, qd)
     ne = vm.kind.shape[0]
     nm = eta.shape[0]
-    wg = vm.g_idx.shape[1]
-    wh = vm.h_idx.shape[1]
     for i in range(zr.shape[0]):
         z, zd = _road(i, hk, rd)
         if nm > 0:
@@ -186,8 +209,6 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
                 zd += wd + rd.spd[v, hk] * wx
         zr[i] = z
         zrd[i] = zd
-    for i in range(n):
-        qdd[i] = vm.a0[i]
     for m in range(nm):
         gen[m] = 0.0
     if cc.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
@@ -195,7 +216,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
-        for k in range(wg):
+        for k in range(vm.g_n[e]):  # the row's nonzeros only
             c = vm.g_val[e, k]
             j = vm.g_idx[e, k]
             x += c * q[j]
@@ -206,13 +227,22 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
             v -= zrd[r]
         xe[e] = x
         ve[e] = v
-        f = element_eval_at(vm.kind[e], vm.par, e, x, v, st, vm.soff[e], dst)
+    # the forces in a loop of their own: the dispatch's many branches do not crowd the
+    # kinematic loop's registers (measured: fewer spills, faster)
+    for e in range(ne):
+        f = element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, vm.soff[e], dst)
         fe[e] = f
-        for k in range(wh):
-            qdd[vm.h_idx[e, k]] -= vm.h_val[e, k] * f
+        r = vm.rin[e]
         if nm > 0 and r >= 0 and on[r] >= 0:
             for m in range(nm):
                 gen[m] += phi[r, m] * f
+    # the accelerations row by row, each summed in a register: a scatter into qdd from every
+    # element chained a store and a load of the same coordinate through memory per term
+    for i in range(n):
+        a = vm.a0[i]
+        for t in range(vm.hr_ptr[i], vm.hr_ptr[i + 1]):
+            a -= vm.hr_v[t] * fe[vm.hr_e[t]]
+        qdd[i] = a
     if nm > 0:
         # modes by ETDRK4: their forcing only (tyres, nonlinear foundation); modes of a
         # structure with a full damping block (classical RK4): their whole acceleration

@@ -470,7 +470,9 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
     n_tot = sum(m.n_dof for m in models)
     wg = max(p.g_idx.shape[1] for p in parts)
     wh = max(p.h_idx.shape[1] for p in parts)
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in engine.EngineModel._fields}
+    rows = ("hr_ptr", "hr_e", "hr_v")  # H by rows: from the stacked columns, below
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in engine.EngineModel._fields
+                                         if k not in rows}
     q_off = s_off = c_off = 0
     s_all = []
     for m, p in zip(models, parts, strict=True):
@@ -495,6 +497,7 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
         cols["rin"].append(np.where(p.rin >= 0, p.rin + c_off, -1))
         cols["g_idx"].append(gi)
         cols["g_val"].append(gv)
+        cols["g_n"].append(p.g_n)
         cols["h_idx"].append(hi)
         cols["h_val"].append(hv)
         cols["a0"].append(p.a0)
@@ -502,8 +505,9 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
         q_off += n
         s_off += ns
         c_off += len(m.contacts)
-    vm = engine.EngineModel(**{k: np.ascontiguousarray(np.concatenate(v, axis=0))
-                               for k, v in cols.items()})
+    stacked = {k: np.ascontiguousarray(np.concatenate(v, axis=0)) for k, v in cols.items()}
+    vm = engine.EngineModel(**stacked, **dict(zip(rows, engine.h_rows(
+        stacked["h_idx"], stacked["h_val"], n_tot), strict=True)))
     s_init = np.zeros(s_off + 1)
     s_init[:s_off] = np.concatenate(s_all) if s_all else np.zeros(0)
     return vm, s_off, s_init
