@@ -218,7 +218,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         v = 0.0
         for k in range(vm.g_n[e]):  # the row's nonzeros only
             c = vm.g_val[e, k]
-            j = vm.g_idx[e, k]
+            j = np.uint64(vm.g_idx[e, k])  # unsigned: no negative-index wrap-around code
             x += c * q[j]
             v += c * qd[j]
         r = vm.rin[e]
@@ -241,7 +241,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     for i in range(n):
         a = vm.a0[i]
         for t in range(vm.hr_ptr[i], vm.hr_ptr[i + 1]):
-            a -= vm.hr_v[t] * fe[vm.hr_e[t]]
+            a -= vm.hr_v[t] * fe[np.uint64(vm.hr_e[t])]
         qdd[i] = a
     if nm > 0:
         # modes by ETDRK4: their forcing only (tyres, nonlinear foundation); modes of a
