@@ -2,9 +2,10 @@
 
 The vehicle is data, passed as one structure (:class:`EngineModel`, built by
 :meth:`truckdyn.vehicle.model.VehicleModel.engine_data`; several vehicles on one road are one
-block-diagonal model): each element's kinematic row ``g_e`` and each element's column of
-``H = M^-1 G^T`` as fixed-width padded rows (every element touches the few coordinates of its
-two ends; the padding points at a sink slot), ``a0 = M^-1 W`` (gravity), and a table of force
+block-diagonal model): each element's kinematic row ``g_e`` as a fixed-width padded row (every
+element touches the few coordinates of its two ends; its nonzeros first, the padding pointing
+at a sink slot), ``H = M^-1 G^T`` by rows (each coordinate's acceleration sums the forces of
+the elements acting on it), ``a0 = M^-1 W`` (gravity), and a table of force
 elements, each with its kernel code and packed parameter row, its static deflection, the offset
 of its internal states, and (for tyres) the index of the road contact it rolls on. A road may
 carry flexible structures (bridges, pavements; :class:`truckdyn.structure.data.StructureData`):
