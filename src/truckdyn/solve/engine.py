@@ -167,7 +167,7 @@ RK4_STEP = stiff_step(0, 1.0)
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
 def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
-    v = rd.veh[i]
+    v = np.uint64(rd.veh[i])  # unsigned: no wrap-around code
     s = rd.pos[v, hk] + rd.offs[i]
     u = (s - rd.px0) / rd.pdx
     j = int(u)
@@ -241,7 +241,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     # element chained a store and a load of the same coordinate through memory per term
     for i in range(n):
         a = vm.a0[i]
-        for t in range(vm.hr_ptr[i], vm.hr_ptr[i + 1]):
+        for t in range(np.uint64(vm.hr_ptr[i]), np.uint64(vm.hr_ptr[i + 1])):
             a -= vm.hr_v[t] * fe[np.uint64(vm.hr_e[t])]
         qdd[i] = a
     if nm > 0:
