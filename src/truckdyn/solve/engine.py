@@ -177,8 +177,9 @@ def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
     elif j > nmax:
         j = nmax
     fr = u - j
-    z0 = rd.prof[i, j]
-    z1 = rd.prof[i, j + 1]
+    ju = np.uint64(j)  # clamped to [0, nmax]: unsigned, so no wrap-around code
+    z0 = rd.prof[i, ju]
+    z1 = rd.prof[i, ju + np.uint64(1)]
     return z0 + fr * (z1 - z0), (z1 - z0) / rd.pdx * rd.spd[v, hk]
 
 
