@@ -14,6 +14,12 @@ targets:
 its figures in a second column, measured in the same run (the two take turns), so that the
 comparison sees the same machine load. The load average (``os.getloadavg``) is printed before
 and after: on a shared machine the figures scatter with it.
+
+Python's bytecode cache is part of a warm start: with ``PYTHONDONTWRITEBYTECODE`` set (as on
+some CI machines and sandboxes), no ``.pyc`` is ever written for an editable install, and every
+process compiles truckdyn's sources again. The script says whether it is set, and
+``--bytecode`` runs the children without it (so that the warm-up run writes the ``.pyc``
+files, as on a user's machine).
 """
 
 from __future__ import annotations
@@ -33,11 +39,15 @@ COMMANDS = {
 }
 
 
+ENV = dict(os.environ)
+
+
 def run_once(python: str, args: list[str]) -> tuple[float, float]:
     """Wall and CPU time (s) of one fresh ``python -m truckdyn args`` process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([python, "-m", "truckdyn", *args], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([python, "-m", "truckdyn", *args], check=True, stdout=subprocess.DEVNULL,
+                   env=ENV)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -66,7 +76,13 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--python", default=None,
                     help="another interpreter to measure beside this one (e.g. main's venv)")
+    ap.add_argument("--bytecode", action="store_true",
+                    help="run the children without PYTHONDONTWRITEBYTECODE (see above)")
     a = ap.parse_args()
+    if a.bytecode:
+        ENV.pop("PYTHONDONTWRITEBYTECODE", None)
+    print("bytecode cache: " + ("off (PYTHONDONTWRITEBYTECODE is set)"
+                                if ENV.get("PYTHONDONTWRITEBYTECODE") else "on"))
     pythons = [("this", sys.executable)] + ([("other", a.python)] if a.python else [])
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     head = f"{'command':18s} {'target':>7s}"
