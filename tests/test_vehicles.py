@@ -471,3 +471,31 @@ def test_block_inverse_keeps_exact_zeros() -> None:
     for k, g in enumerate(groups):
         lab[g] = k
     assert np.all(inv[lab[:, None] != lab[None, :]] == 0.0)
+
+
+def test_rows_of_h_sum_to_the_dense_product() -> None:
+    """The engine's accelerations by rows of ``H = M^-1 G^T``: each row summed in element order
+    equals the dense product ``H f`` (to rounding), with the exact zeros of ``H`` left out; two
+    stacked vehicles' rows are the block-diagonal of their own."""
+    from truckdyn.solve.engine import h_rows
+    from truckdyn.solve.simulate import _stack
+    from truckdyn.vehicle.model import block_inverse
+
+    rng = np.random.default_rng(5)
+    a, b = load_vehicle("two-axle-planar"), load_vehicle("three-axle-balanced-spatial")
+    for m in (a, b):
+        hm = block_inverse(m.mass) @ m.row_matrix().T
+        ptr, e, v = h_rows(hm)
+        assert v.size == np.count_nonzero(hm) and np.all(v != 0.0)
+        f = rng.standard_normal(hm.shape[1])
+        rows = np.array([np.sum(v[ptr[i]:ptr[i + 1]] * f[e[ptr[i]:ptr[i + 1]]])
+                         for i in range(hm.shape[0])])
+        np.testing.assert_allclose(rows, hm @ f, rtol=1e-12, atol=1e-12 * np.abs(hm @ f).max())
+        assert all(np.all(np.diff(e[ptr[i]:ptr[i + 1]]) > 0) for i in range(hm.shape[0]))
+    vm, _, _ = _stack([a, b])
+    pa, pb = a.engine_data(), b.engine_data()
+    np.testing.assert_array_equal(vm.hr_ptr, np.concatenate(
+        [pa.hr_ptr, pb.hr_ptr[1:] + pa.hr_v.size]))
+    np.testing.assert_array_equal(vm.hr_e, np.concatenate([pa.hr_e, pb.hr_e + pa.kind.size]))
+    np.testing.assert_array_equal(vm.hr_v, np.concatenate([pa.hr_v, pb.hr_v]))
+    np.testing.assert_array_equal(vm.g_n, np.concatenate([pa.g_n, pb.g_n]))

@@ -112,7 +112,6 @@ _V0_MAX = 0.5     # largest v0 / v_max
 _BW_MAX_NSUB = 16
 
 
-
 def _fit_free(residual: Any, x0: np.ndarray, free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
               jac: Any = None, **options: Any) -> tuple[np.ndarray, Any]:
     """Bounded least squares (scipy's trust-region reflective) of the parameters ``free`` of
@@ -130,6 +129,7 @@ def _fit_free(residual: Any, x0: np.ndarray, free: np.ndarray, lo: np.ndarray, h
     sol = least_squares(lambda z: residual(full(z)), x0[free], bounds=(lo[free], hi[free]),
                         method="trf", x_scale=1.0, **options)
     return full(sol.x), sol
+
 
 class _MRData:
     """Tests concatenated, with the current of each sample."""

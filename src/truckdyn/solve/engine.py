@@ -84,8 +84,6 @@ class EngineModel(NamedTuple):
     rin: np.ndarray  # (ne,) int64 road contact of a tyre, -1 for other elements
     g_idx: np.ndarray  # (ne, w) int64 coordinates of row e (padding: n, the sink slot)
     g_val: np.ndarray  # (ne, w) coefficients of row e (padding: 0)
-    h_idx: np.ndarray  # (ne, wh) int64 coordinates of column e of M^-1 G^T (padding: n)
-    h_val: np.ndarray  # (ne, wh) its coefficients (padding: 0)
     a0: np.ndarray  # (n,) M^-1 W, m/s^2 (rad/s^2)
     hr_ptr: np.ndarray  # (n + 1,) int64: H by rows, row i in hr_ptr[i]:hr_ptr[i + 1]
     hr_e: np.ndarray  # (nnz,) int64 element of each entry (ascending within a row)
@@ -93,23 +91,15 @@ class EngineModel(NamedTuple):
     g_n: np.ndarray  # (ne,) int64 nonzeros of row e of G (its first entries; the rest padding)
 
 
-def h_rows(h_idx: np.ndarray, h_val: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray]:
-    """``H = M^-1 G^T`` by rows from its padded columns: ``(ptr, e, v)``, row ``i`` (coordinate
-    ``i``) in ``ptr[i]:ptr[i + 1]``, its elements in ascending order, so that summing a row
-    subtracts the element forces in the order the element loop computes them (padding, at the
-    sink slot ``n``, and zeros left out)."""
-    ne, w = h_idx.shape
-    e_of = np.repeat(np.arange(ne, dtype=np.int64), w)
-    i_of = h_idx.reshape(-1)
-    v_of = h_val.reshape(-1)
-    keep = (i_of < n) & (v_of != 0.0)
-    e_of, i_of, v_of = e_of[keep], i_of[keep], v_of[keep]
-    order = np.lexsort((e_of, i_of))  # by row, then by element
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    np.add.at(ptr, i_of + 1, 1)
-    return (np.cumsum(ptr), np.ascontiguousarray(e_of[order]),
-            np.ascontiguousarray(v_of[order], dtype=float))
+def h_rows(hm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``H = M^-1 G^T`` (dense, ``(n, ne)``) by rows: ``(ptr, e, v)``, row ``i`` (coordinate
+    ``i``) in ``ptr[i]:ptr[i + 1]``, its nonzeros in ascending element order, so that summing a
+    row subtracts the element forces in the order the element loop computes them."""
+    i, e = np.nonzero(hm)  # row-major: by row, then by element
+    ptr = np.zeros(hm.shape[0] + 1, dtype=np.int64)
+    np.add.at(ptr, i + 1, 1)
+    return (np.cumsum(ptr), np.ascontiguousarray(e, dtype=np.int64),
+            np.ascontiguousarray(hm[i, e], dtype=float))
 
 
 class RoadData(NamedTuple):

@@ -469,11 +469,9 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
         return parts[0], ns, s_init
     n_tot = sum(m.n_dof for m in models)
     wg = max(p.g_idx.shape[1] for p in parts)
-    wh = max(p.h_idx.shape[1] for p in parts)
-    rows = ("hr_ptr", "hr_e", "hr_v")  # H by rows: from the stacked columns, below
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in engine.EngineModel._fields
-                                         if k not in rows}
-    q_off = s_off = c_off = 0
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in engine.EngineModel._fields}
+    cols["hr_ptr"].append(np.zeros(1, dtype=np.int64))
+    q_off = s_off = c_off = e_off = nnz_off = 0
     s_all = []
     for m, p in zip(models, parts, strict=True):
         n = m.n_dof
@@ -489,7 +487,6 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
             return i2, v2
 
         gi, gv = widen(p.g_idx, p.g_val, wg)
-        hi, hv = widen(p.h_idx, p.h_val, wh)
         cols["kind"].append(p.kind)
         cols["par"].append(p.par)
         cols["x0"].append(p.x0)
@@ -498,16 +495,18 @@ def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.
         cols["g_idx"].append(gi)
         cols["g_val"].append(gv)
         cols["g_n"].append(p.g_n)
-        cols["h_idx"].append(hi)
-        cols["h_val"].append(hv)
+        cols["hr_ptr"].append(p.hr_ptr[1:] + nnz_off)  # rows of H: block-diagonal
+        cols["hr_e"].append(p.hr_e + e_off)
+        cols["hr_v"].append(p.hr_v)
         cols["a0"].append(p.a0)
         s_all.append(np.asarray(m.s_static, dtype=float))
         q_off += n
         s_off += ns
         c_off += len(m.contacts)
-    stacked = {k: np.ascontiguousarray(np.concatenate(v, axis=0)) for k, v in cols.items()}
-    vm = engine.EngineModel(**stacked, **dict(zip(rows, engine.h_rows(
-        stacked["h_idx"], stacked["h_val"], n_tot), strict=True)))
+        e_off += p.kind.shape[0]
+        nnz_off += p.hr_v.shape[0]
+    vm = engine.EngineModel(**{k: np.ascontiguousarray(np.concatenate(v, axis=0))
+                               for k, v in cols.items()})
     s_init = np.zeros(s_off + 1)
     s_init[:s_off] = np.concatenate(s_all) if s_all else np.zeros(0)
     return vm, s_off, s_init

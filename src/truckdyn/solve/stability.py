@@ -90,7 +90,8 @@ def _jacobian_key(model: VehicleModel, eps: float) -> str:
 
     vm = model.engine_data()
     h = hashlib.sha256(_code_tag().encode())
-    for a in (vm.kind, vm.par, vm.x0, vm.soff, vm.g_idx, vm.g_val, vm.h_idx, vm.h_val, vm.a0,
+    for a in (vm.kind, vm.par, vm.x0, vm.soff, vm.g_idx, vm.g_val, vm.hr_ptr, vm.hr_e,
+              vm.hr_v, vm.a0,
               np.asarray(model.s_static, dtype=float), np.asarray(model.q_static, dtype=float)):
         h.update(np.ascontiguousarray(a).tobytes())
     h.update(repr((float(eps), model.n_dof)).encode())

@@ -51,7 +51,7 @@ def check_scheme(scheme: Any, where: str = "scheme") -> str:
 def _key(model: Any) -> bytes:
     vm = model.engine_data()
     return b"".join(np.ascontiguousarray(a).tobytes()
-                    for a in (vm.kind, vm.par, vm.x0, vm.g_val, vm.h_val, vm.a0))
+                    for a in (vm.kind, vm.par, vm.x0, vm.g_val, vm.hr_e, vm.hr_v, vm.a0))
 
 
 def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -167,8 +167,8 @@ class VehicleModel:
 
     def engine_data(self) -> Any:
         """The vehicle as one :class:`truckdyn.solve.engine.EngineModel`: each element's row of
-        ``G`` and column of ``H = M^-1 G^T`` as fixed-width padded rows (padding points at the
-        sink slot ``n``), the element tables and ``a0 = M^-1 W``."""
+        ``G`` as a fixed-width padded row (its ``g_n`` nonzeros first; the padding points at the
+        sink slot ``n``), ``H = M^-1 G^T`` by rows, the element tables and ``a0 = M^-1 W``."""
         from truckdyn.solve.engine import EngineModel, h_rows
 
         if self.x_static is None:
@@ -192,12 +192,11 @@ class VehicleModel:
             return idx, val
 
         g_idx, g_val = padded(gm)
-        h_idx, h_val = padded(hm.T)
-        hr_ptr, hr_e, hr_v = h_rows(h_idx, h_val, n)
+        hr_ptr, hr_e, hr_v = h_rows(hm)
         return EngineModel(
             kind=arr["kind"], par=np.ascontiguousarray(arr["par"]),
             x0=np.ascontiguousarray(self.x_static, dtype=float), soff=arr["soff"],
-            rin=arr["rin"], g_idx=g_idx, g_val=g_val, h_idx=h_idx, h_val=h_val,
+            rin=arr["rin"], g_idx=g_idx, g_val=g_val,
             a0=minv @ self.weight, hr_ptr=hr_ptr, hr_e=hr_e, hr_v=hr_v,
             g_n=(g_idx < n).sum(axis=1).astype(np.int64))
 
