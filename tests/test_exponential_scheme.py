@@ -64,7 +64,7 @@ def test_linear_part_is_exact_at_any_step() -> None:
 
     def run(xs: object) -> np.ndarray:
         out = engine.make_outputs(nsteps + 1, n, ne, nc)
-        engine.integrate(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
+        engine.integrate(vm, no_control(), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
                          engine.NO_MODAL_STEP, xs, 0, np.zeros(1), dt, nsteps, 1,
                          y0[:n].copy(), y0[n:].copy(), out)
         return np.hstack([out.q, out.qd]) if out.status[0] == engine.OK else None

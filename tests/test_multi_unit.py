@@ -286,7 +286,7 @@ def test_free_vibration_conserves_or_loses_energy(tmp_path: Path) -> None:
         rd = still_road(nc, nsteps)
         q0 = np.zeros(n)
         q0[0], q0[1], q0[2] = 0.006, 0.002, -0.001  # small: no tyre lifts off
-        integrate(vm, no_control(n), rd, NO_STRUCTURE, NO_MODAL_STEP, RK4_STEP, 0, np.zeros(1),
+        integrate(vm, no_control(), rd, NO_STRUCTURE, NO_MODAL_STEP, RK4_STEP, 0, np.zeros(1),
                   1e-3, nsteps, rec, q0, np.zeros(n), out)
         assert out.status[0] == 0
         e = _energy(model, out.q, out.qd, out.x)

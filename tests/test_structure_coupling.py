@@ -123,7 +123,7 @@ def test_standing_vehicle_on_an_undamped_bridge_keeps_its_energy(tmp_path: Path)
         rd = rd._replace(pos=np.full_like(rd.pos, 0.4 * L))  # standing at 0.4 L, released
         out = engine.make_outputs(nsteps // rec + 1, 1, 1, 1, br.n_modes)
         ms = modal_step(br.omega, br.zeta, 5e-4)
-        engine.integrate(vm, no_control(1), rd, sd, ms, engine.RK4_STEP, 0, np.zeros(1), 5e-4,
+        engine.integrate(vm, no_control(), rd, sd, ms, engine.RK4_STEP, 0, np.zeros(1), 5e-4,
                          nsteps, rec,
                          np.zeros(1), np.zeros(1), out)
         assert out.status[0] == engine.OK

@@ -394,8 +394,8 @@ def test_engine_right_hand_side_has_no_reference_counting() -> None:
     e0 = np.zeros(0)
     from truckdyn.control.kernels import no_control
 
-    ctl = no_control(n)
-    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, ctl.cc, ctl.cv, rd, sd,
+    ctl = no_control()
+    args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, ctl, rd, sd,
             np.zeros(nc), np.zeros(nc), np.zeros((nc, 0)), np.zeros((nc, 0)),
             np.zeros(nc, dtype=np.int64), e0, qdd, dst, np.zeros(0), xe, fe, np.zeros(ne))
     engine._rhs(*args)
@@ -432,7 +432,7 @@ def test_engine_step_loop_has_no_reference_counting() -> None:
     wk = engine.make_work(n, ns, ne, nc, 0, 0)
     out = engine.make_outputs(nsteps + 1, n, ne, nc)
     q, qd = z(n + 1), z(n + 1)
-    engine._steps(vm, no_control(n), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
+    engine._steps(vm, no_control(), engine.still_road(nc, nsteps), engine.NO_STRUCTURE,
                   engine.NO_MODAL_STEP, None, nstate, 1e-3, nsteps, 1, q, qd, st,
                   z(0), z(0), wk, out)
     assert out.status[0] == engine.OK

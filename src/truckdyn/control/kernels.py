@@ -3,9 +3,9 @@
 Each actuator ``a`` writes the command of its controlled element ``el[a]`` (slot
 :data:`~truckdyn.components.controlled.COMMAND_SLOT` of the packed row, which the element's own
 kernel then follows, with its lag and limits). Its desired force (N, element frame, tension
-positive) is ``F_d = gq[a] . q + gv[a] . q' + ga[a] . q'' + gz[a] . r`` (``r`` the road
-elevations under the contacts, as the tyres see them) and the damper's relative velocity
-``v_r = gr[a] . q'``. The command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``;
+positive) is ``F_d = g_q . q + g_v . q' + g_a . q'' + g_z . r`` (``r`` the road elevations
+under the contacts, as the tyres see them; the rows ``g`` of actuator ``a`` kept by their
+nonzeros, :class:`ControlData`) and the damper's relative velocity ``v_r = g_r . q'``. The command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``;
 for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off
 (``mode = 1``) ``c_max`` when ``F_d v_r > 0`` (the damper can push the way the law asks) else
 ``c_min``; continuous (``mode = 0``) ``clip(F_d / v_r, c_min, c_max)`` when ``F_d v_r > 0`` else
@@ -16,7 +16,7 @@ for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]
 Bouc-Wen MR damper (``dev = 3``) ``u_max`` where ``F_d v_r > 0``, else 0 (switched).
 
 Timing: ``every[a] = 0``: a continuous-time controller, evaluated from the state of every
-Runge-Kutta stage (no acceleration feedback, ``ga = 0``). ``every[a] = m > 0``: sampled at the
+Runge-Kutta stage (no acceleration feedback, ``g_a = 0``). ``every[a] = m > 0``: sampled at the
 steps ``k`` with ``k mod m = 0`` (period ``m dt``) and held over the period (zero-order hold);
 its acceleration sensor reads the last acceleration the engine evaluated (the end stage of the
 previous step, with the command then held); ``F_d`` and ``v_r`` pass a first-order low-pass
@@ -38,48 +38,66 @@ _jitcache.refresh(__file__)
 
 
 class ControlData(NamedTuple):
-    """Actuators of a run (see the module docstring); ``na`` may be zero."""
+    """Actuators of a run (see the module docstring); ``na`` may be zero.
+
+    The feedback rows are kept by their nonzeros only (a skyhook law reads the two or three
+    coordinates of its mount, not every coordinate of the vehicle): actuator ``a``'s desired
+    force sums the terms ``tv[t] * y[tj[t]]`` of ``q`` for ``t`` in ``tp[a, 0]:tp[a, 1]``, of
+    ``q'`` in ``tp[a, 1]:tp[a, 2]``, of ``q''`` in ``tp[a, 2]:tp[a, 3]`` and of the road
+    ``r`` (``tj``: the contact) in ``tp[a, 3]:tp[a, 4]``; its relative velocity the terms of
+    ``q'`` in ``tp[a, 4]:tp[a, 5]``.
+    """
 
     el: np.ndarray  # (na,) int64 controlled element
     every: np.ndarray  # (na,) int64 steps per sample, 0: continuous
     mode: np.ndarray  # (na,) int64 0 continuous, 1 on-off
-    dev: np.ndarray  # (na,) int64 0 force, 1 variable damper
-    lo: np.ndarray  # (na,) lower command limit (N or N s/m)
+    dev: np.ndarray  # (na,) int64 0 force, 1 variable damper, 2 MR (Bingham), 3 MR (Bouc-Wen)
+    lo: np.ndarray  # (na,) lower command limit (N, N s/m or A)
     hi: np.ndarray  # (na,) upper command limit
-    gq: np.ndarray  # (na, n + 1) feedback rows (the last column: the sink slot, zero)
-    gv: np.ndarray
-    ga: np.ndarray
-    gr: np.ndarray  # (na, n + 1) the damper's relative velocity row
-    gz: np.ndarray  # (na, n_contacts) road feedback rows
     mp: np.ndarray  # (na, 5) MR damper model [c0, c0_i, fy, fy_i, 1/v0] (dev 2)
-    ix: np.ndarray  # (na, w) int64 coordinates the rows use (padding: the sink slot n)
-    nzr: np.ndarray  # (na,) int64 1 when the actuator has road feedback
+    tp: np.ndarray  # (na, 6) int64 ranges of the feedback terms (see above)
+    tj: np.ndarray  # (nt,) int64 coordinate (road terms: contact) of each term
+    tv: np.ndarray  # (nt,) its coefficient
+    cont: np.ndarray  # (nc,) int64 the continuous actuators (evaluated at every stage)
+    samp: np.ndarray  # (ns,) int64 the sampled actuators
     alpha: np.ndarray  # (na,) sensor filter coefficient (1: none)
     nd: np.ndarray  # (na,) int64 sensor delay, samples
     buf: np.ndarray  # (na, 2, L) delay lines of F_d and v_r (scratch, zeroed)
     fs: np.ndarray  # (na, 2) filter states (scratch, zeroed)
     pos: np.ndarray  # (na,) int64 delay-line positions (scratch)
-    cc: np.ndarray  # (na, 5 + w) int64 [el, every, dev, mode, nzr, ix...]: what the
-    cv: np.ndarray  # continuous controllers need, in two arrays (the engine's right-hand side
-    # takes them as two arguments, not nineteen): cv (na, 7 + 3 (n + 1) + n_contacts) float
-    # [lo, hi, mp (5), gq, gv, gr, gz]
+    due: np.ndarray  # (na,) int64 steps until the next sample (scratch, zeroed: due at once)
 
 
-#: first columns of the packed rows ``cc`` and ``cv``
-CC_IX = 5
-CV_G = 7
-
-
-def no_control(n: int) -> ControlData:
-    """No actuator (a passive vehicle with ``n`` coordinates)."""
+def no_control() -> ControlData:
+    """No actuator (a passive vehicle)."""
     z = np.zeros(0, dtype=np.int64)
     e = np.zeros(0)
-    r = np.zeros((0, n + 1))
-    return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), r, r.copy(), r.copy(),
-                       r.copy(), np.zeros((0, 0)), np.zeros((0, 5)),
-                       np.zeros((0, 1), dtype=np.int64), z.copy(), e.copy(), z.copy(),
-                       np.zeros((0, 2, 1)), np.zeros((0, 2)), z.copy(),
-                       np.zeros((0, CC_IX + 1), dtype=np.int64), np.zeros((0, CV_G + 3 * (n + 1))))
+    return ControlData(z, z.copy(), z.copy(), z.copy(), e, e.copy(), np.zeros((0, 5)),
+                       np.zeros((0, 6), dtype=np.int64), z.copy(), e.copy(), z.copy(),
+                       z.copy(), e.copy(), z.copy(), np.zeros((0, 2, 1)), np.zeros((0, 2)),
+                       z.copy(), z.copy())
+
+
+@njit(cache=True, inline="always")
+def _sensed(ctl: ControlData, a: int, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+            zr: np.ndarray) -> tuple[float, float]:
+    """Actuator ``a``'s desired force ``F_d`` and relative velocity ``v_r`` (its terms)."""
+    tp = ctl.tp
+    tj = ctl.tj
+    tv = ctl.tv
+    fd = 0.0
+    for t in range(np.uint64(tp[a, 0]), np.uint64(tp[a, 1])):  # unsigned: no wrap-around
+        fd += tv[t] * q[np.uint64(tj[t])]
+    for t in range(np.uint64(tp[a, 1]), np.uint64(tp[a, 2])):
+        fd += tv[t] * qd[np.uint64(tj[t])]
+    for t in range(np.uint64(tp[a, 2]), np.uint64(tp[a, 3])):
+        fd += tv[t] * qdd[np.uint64(tj[t])]
+    for t in range(np.uint64(tp[a, 3]), np.uint64(tp[a, 4])):
+        fd += tv[t] * zr[np.uint64(tj[t])]
+    vr = 0.0
+    for t in range(np.uint64(tp[a, 4]), np.uint64(tp[a, 5])):
+        vr += tv[t] * qd[np.uint64(tj[t])]
+    return fd, vr
 
 
 @njit(cache=True, inline="always")
@@ -129,51 +147,31 @@ def _command(dev: int, mode: int, lo: float, hi: float, c0: float, c0i: float, f
 
 
 @njit(cache=True, inline="always")
-def continuous_commands(cc: np.ndarray, cv: np.ndarray, q: np.ndarray, qd: np.ndarray,
-                        zr: np.ndarray, par: np.ndarray) -> None:
-    """Commands of the continuous controllers from one stage's state (written into ``par``),
-    from the packed rows ``cc``, ``cv`` (see :class:`ControlData`)."""
-    w = cc.shape[1] - CC_IX
-    n1 = q.shape[0]
-    nc = cv.shape[1] - CV_G - 3 * n1
-    ov, orr, oz = CV_G + n1, CV_G + 2 * n1, CV_G + 3 * n1
-    for a in range(cc.shape[0]):
-        if cc[a, 1] != 0:
-            continue
-        fd = 0.0
-        vr = 0.0
-        for k in range(w):
-            j = cc[a, CC_IX + k]
-            fd += cv[a, CV_G + j] * q[j] + cv[a, ov + j] * qd[j]
-            vr += cv[a, orr + j] * qd[j]
-        if cc[a, 4] != 0:
-            for c in range(nc):
-                fd += cv[a, oz + c] * zr[c]
-        par[cc[a, 0], 0] = _command(cc[a, 2], cc[a, 3], cv[a, 0], cv[a, 1], cv[a, 2],
-                                    cv[a, 3], cv[a, 4], cv[a, 5], cv[a, 6], fd, vr)
+def continuous_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray, zr: np.ndarray,
+                        par: np.ndarray) -> None:
+    """Commands of the continuous controllers from one stage's state (written into ``par``;
+    they have no acceleration terms)."""
+    for i in range(ctl.cont.shape[0]):
+        a = ctl.cont[i]
+        fd, vr = _sensed(ctl, a, q, qd, qd, zr)
+        par[ctl.el[a], 0] = device_command(ctl, a, fd, vr)
 
 
 @njit(cache=True, inline="always")
-def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
-                     qdd: np.ndarray, zr: np.ndarray, par: np.ndarray) -> None:
-    """Commands of the sampled controllers due at ``step`` (filter, delay, zero-order hold);
-    ``zr``: the road under the contacts now (the previous step's end stage)."""
-    w = ctl.ix.shape[1]
-    nc = ctl.gz.shape[1]
+def sampled_commands(ctl: ControlData, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     zr: np.ndarray, par: np.ndarray) -> None:
+    """Commands of the sampled controllers due at this step (filter, delay, zero-order hold),
+    called at every step from step 0 on (``ctl.due`` counts the steps to each one's next
+    sample); ``zr``: the road under the contacts now (the previous step's end stage)."""
     nl = ctl.buf.shape[2]
-    for a in range(ctl.el.shape[0]):
-        m = ctl.every[a]
-        if m == 0 or step % m != 0:
+    for i in range(ctl.samp.shape[0]):
+        a = ctl.samp[i]
+        # due at the steps k with k mod every = 0, counted down: no integer division per step
+        if ctl.due[a] > 0:
+            ctl.due[a] -= 1
             continue
-        fd = 0.0
-        vr = 0.0
-        for k in range(w):
-            j = ctl.ix[a, k]
-            fd += ctl.gq[a, j] * q[j] + ctl.gv[a, j] * qd[j] + ctl.ga[a, j] * qdd[j]
-            vr += ctl.gr[a, j] * qd[j]
-        if ctl.nzr[a] != 0:
-            for c in range(nc):
-                fd += ctl.gz[a, c] * zr[c]
+        ctl.due[a] = ctl.every[a] - 1
+        fd, vr = _sensed(ctl, a, q, qd, qdd, zr)
         al = ctl.alpha[a]
         if al < 1.0:
             ctl.fs[a, 0] += al * (fd - ctl.fs[a, 0])
@@ -185,8 +183,11 @@ def sampled_commands(ctl: ControlData, step: int, q: np.ndarray, qd: np.ndarray,
             k = ctl.pos[a]
             ctl.buf[a, 0, k] = fd
             ctl.buf[a, 1, k] = vr
-            j = (k - d) % nl
+            j = k - d  # (k - d) mod nl, as 0 < d < nl
+            if j < 0:
+                j += nl
             fd = ctl.buf[a, 0, j]
             vr = ctl.buf[a, 1, j]
-            ctl.pos[a] = (k + 1) % nl
+            k += 1
+            ctl.pos[a] = 0 if k == nl else k
         par[ctl.el[a], 0] = device_command(ctl, a, fd, vr)

@@ -43,7 +43,7 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
     n_tot = sum(m.n_dof for m in models)
     acts = [(i, a) for i, m in enumerate(models) for a in m.controls]
     if not acts:
-        return no_control(n_tot)
+        return no_control()
     na = len(acts)
     q_off = np.cumsum([0] + [m.n_dof for m in models])
     e_off = np.cumsum([0] + [len(m.elements) for m in models])
@@ -85,16 +85,28 @@ def control_data(models: Sequence[VehicleModel], dt: float) -> ControlData:
                 raise InputError(f"{where}.delay: {a.delay:g} s is not a whole number of "
                                  f"samples ({t:g} s)")
     nl = int(nd.max()) + 1
-    used = [np.flatnonzero(rows["gq"][j] != 0.0) for j in range(na)]
-    used = [np.union1d(u, np.flatnonzero((rows["gv"][j] != 0.0) | (rows["ga"][j] != 0.0)
-                                         | (rows["gr"][j] != 0.0))) for j, u in enumerate(used)]
-    ix = np.full((na, max(max(u.size for u in used), 1)), n_tot, dtype=np.int64)
-    for j, u in enumerate(used):
-        ix[j, :u.size] = u
-    nzr = np.array([1 if np.any(gz[j]) else 0 for j in range(na)], dtype=np.int64)
-    cc = np.column_stack([el, every, dev, mode, nzr, ix]).astype(np.int64)
-    cv = np.column_stack([lo, hi, mp, rows["gq"], rows["gv"], rows["gr"], gz])
-    return ControlData(el, every, mode, dev, lo, hi, rows["gq"], rows["gv"], rows["ga"],
-                       rows["gr"], gz, mp, ix, nzr, alpha, nd, np.zeros((na, 2, nl)),
-                       np.zeros((na, 2)), np.zeros(na, dtype=np.int64),
-                       np.ascontiguousarray(cc), np.ascontiguousarray(cv))
+    # the rows by their nonzeros, in the order of ControlData.tp: F_d from q, q', q'', road;
+    # then v_r from q' (a continuous controller has no acceleration terms)
+    tp = np.zeros((na, 6), dtype=np.int64)
+    tj: list[np.ndarray] = []
+    tv: list[np.ndarray] = []
+    nt = 0
+    for j in range(na):
+        srcs = (rows["gq"][j], rows["gv"][j], rows["ga"][j] if every[j] else None, gz[j],
+                rows["gr"][j])
+        for k, row in enumerate(srcs):
+            tp[j, k] = nt
+            if row is None:
+                continue
+            nz = np.flatnonzero(row)
+            tj.append(nz.astype(np.int64))
+            tv.append(row[nz].astype(float))
+            nt += nz.size
+        tp[j, 5] = nt
+    cat_j = np.concatenate(tj) if tj else np.zeros(0, dtype=np.int64)
+    cat_v = np.concatenate(tv) if tv else np.zeros(0)
+    return ControlData(el, every, mode, dev, lo, hi, mp, tp, np.ascontiguousarray(cat_j),
+                       np.ascontiguousarray(cat_v), np.flatnonzero(every == 0).astype(np.int64),
+                       np.flatnonzero(every > 0).astype(np.int64), alpha, nd,
+                       np.zeros((na, 2, nl)), np.zeros((na, 2)), np.zeros(na, dtype=np.int64),
+                       np.zeros(na, dtype=np.int64))

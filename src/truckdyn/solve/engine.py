@@ -175,7 +175,7 @@ def _road(i: int, hk: int, rd: RoadData) -> tuple[float, float]:
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
-         hk: int, vm: EngineModel, cc: np.ndarray, cv: np.ndarray, rd: RoadData,
+         hk: int, vm: EngineModel, ctl: ControlData, rd: RoadData,
          sd: StructureData,
          zr: np.ndarray, zrd: np.ndarray, phi: np.ndarray, dphi: np.ndarray, on: np.ndarray,
          gen: np.ndarray, qdd: np.ndarray, dst: np.ndarray, etadd: np.ndarray, xe: np.ndarray,
@@ -203,8 +203,8 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         zrd[i] = zd
     for m in range(nm):
         gen[m] = 0.0
-    if cc.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
-        continuous_commands(cc, cv, q, qd, zr, vm.par)
+    if ctl.cont.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
+        continuous_commands(ctl, q, qd, zr, vm.par)
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
@@ -558,8 +558,7 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
     nm = eta.shape[0]
     ns = st.shape[0]
     na = ctl.el.shape[0]
-    cc = ctl.cc
-    cv = ctl.cv
+    nsa = ctl.samp.shape[0]
     qt = wk.qt
     vs = wk.vs
     acc = wk.acc
@@ -574,13 +573,14 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
     zr = wk.zr
     h = dt
     rec = 0
+    to_rec = 0  # steps to the next recorded one (counted down: no integer division per step)
     status = out.status
     status[0] = OK
     status[1] = -1
     status[2] = -1
     for step in range(nsteps + 1):
-        if na > 0:
-            sampled_commands(ctl, step, q, qd, acc[3], zr, vm.par)
+        if nsa > 0:
+            sampled_commands(ctl, q, qd, acc[3], zr, vm.par)
         for k in range(4):
             hk = 2 * step + (k + 1) // 2
             if k == 0:
@@ -619,13 +619,13 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                     if k == 1:
                         wk.eta_a[m] = et[m]
                         wk.etad_a[m] = ev[1, m]
-            _rhs(qt, vs[k], stt, et, ev[k], hk, vm, cc, cv, rd, sd, zr, wk.zrd, wk.phi,
+            _rhs(qt, vs[k], stt, et, ev[k], hk, vm, ctl, rd, sd, zr, wk.zrd, wk.phi,
                  wk.dphi, wk.on, wk.gen, acc[k], dst[k], ea[k], xe, fe, ve)
             if xs is not None:
                 if k == 0 and xs.sflag != 0:
                     _state_jacobian(vm, xs, h, stt, dst[0], xe, ve, wk)
                 _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], wk)
-            if k == 0 and step % rec_every == 0:
+            if k == 0 and to_rec == 0:
                 bad = -1
                 for e in range(ne):
                     if not np.isfinite(fe[e]):
@@ -666,8 +666,10 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                     for j in range(nstate):
                         out.s[rec, j] = st[j]
                 rec += 1
+                to_rec = rec_every
             if step == nsteps:
                 return
+        to_rec -= 1
         if xs is not None:
             _exp_diagonal_end(xs, st, wk)
         for j in range(n):
