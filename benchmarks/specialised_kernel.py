@@ -3,11 +3,12 @@
 :func:`specialise` writes Python source for one :class:`~truckdyn.vehicle.model.VehicleModel`
 with its topology and constants unrolled into the code (every element's kinematic row as a sum
 of its nonzero terms with the coefficients as literals, its kernel called directly instead of
-through the dispatch, the inverse mass matrix's nonzeros as literals, the road rows one by one),
-the same element kernels (:mod:`truckdyn.components`) and the same classical RK4 loop as
-:func:`truckdyn.solve.engine.integrate`, and compiles it with numba. It is what a programmer
-would write for that one vehicle, and it must be compiled anew for every vehicle and parameter
-set; the generic engine compiles once for all. Only the benchmarks use it.
+through the dispatch, the inverse mass matrix's nonzeros as literals, the road rows one by one,
+each half step's once as in the engine), the same element kernels (:mod:`truckdyn.components`)
+and the same classical RK4 loop as :func:`truckdyn.solve.engine.integrate`, and compiles it
+with numba. It is what a programmer would write for that one vehicle, and it must be compiled
+anew for every vehicle and parameter set; the generic engine compiles once for all. Only the
+benchmarks use it.
 """
 
 from __future__ import annotations
@@ -52,9 +53,12 @@ def source(model: VehicleModel) -> str:
             kernels[(mod, fn)] = f"_k{len(kernels)}"
             lines.append(f"from {mod} import {fn} as {kernels[(mod, fn)]}")
     body = ["", "", "@njit(fastmath=FASTMATH, **NO_NRT)",
-            "def rhs(q, qd, st, hk, par, rd, zr, zrd, qdd, dst, xe, fe):"]
+            "def rhs(q, qd, st, hk, par, rd, zr, zrd, qdd, dst, xe, fe, fresh):"]
+    # the road rows only when the half step is new, as the engine does on rigid road (stages
+    # 2 and 3 share theirs, stage 4 is the next step's stage 1)
+    body.append("    if fresh:")
     for c in range(nc):
-        body.append(f"    zr[{c}], zrd[{c}] = _road({c}, hk, rd)")
+        body.append(f"        zr[{c}], zrd[{c}] = _road({c}, hk, rd)")
     for j in range(n):
         body.append(f"    g{j} = 0.0")
     for i, e in enumerate(model.elements):
@@ -95,7 +99,7 @@ def source(model: VehicleModel) -> str:
              "    status = out.status", "    status[0] = 0",
              "    for step in range(nsteps + 1):",
              "        hk = 2 * step",
-             "        rhs(q, qd, st, hk, par, rd, zr, zrd, a1, d1, xe, fe)",
+             "        rhs(q, qd, st, hk, par, rd, zr, zrd, a1, d1, xe, fe, step == 0)",
              "        if step % rec_every == 0:",
              "            for j in range(n):",
              "                out.q[rec, j] = q[j]",
@@ -114,19 +118,19 @@ def source(model: VehicleModel) -> str:
              "            v2[j] = qd[j] + 0.5 * h * a1[j]",
              "        for j in range(nstate):",
              "            stt[j] = st[j] + 0.5 * h * d1[j]",
-             "        rhs(qt, v2, stt, hk + 1, par, rd, zr, zrd, a2, d2, xe, fe)",
+             "        rhs(qt, v2, stt, hk + 1, par, rd, zr, zrd, a2, d2, xe, fe, True)",
              "        for j in range(n):",
              "            qt[j] = q[j] + 0.5 * h * v2[j]",
              "            v3[j] = qd[j] + 0.5 * h * a2[j]",
              "        for j in range(nstate):",
              "            stt[j] = st[j] + 0.5 * h * d2[j]",
-             "        rhs(qt, v3, stt, hk + 1, par, rd, zr, zrd, a3, d3, xe, fe)",
+             "        rhs(qt, v3, stt, hk + 1, par, rd, zr, zrd, a3, d3, xe, fe, False)",
              "        for j in range(n):",
              "            qt[j] = q[j] + h * v3[j]",
              "            v4[j] = qd[j] + h * a3[j]",
              "        for j in range(nstate):",
              "            stt[j] = st[j] + h * d3[j]",
-             "        rhs(qt, v4, stt, hk + 2, par, rd, zr, zrd, a4, d4, xe, fe)",
+             "        rhs(qt, v4, stt, hk + 2, par, rd, zr, zrd, a4, d4, xe, fe, True)",
              "        for j in range(n):",
              "            q[j] += h / 6.0 * (qd[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j])",
              "            qd[j] += h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])",

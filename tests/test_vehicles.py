@@ -397,7 +397,8 @@ def test_engine_right_hand_side_has_no_reference_counting() -> None:
     ctl = no_control()
     args = (np.zeros(n + 1), np.zeros(n + 1), st, e0, e0, 0, vm, ctl, rd, sd,
             np.zeros(nc), np.zeros(nc), np.zeros((nc, 0)), np.zeros((nc, 0)),
-            np.zeros(nc, dtype=np.int64), e0, qdd, dst, np.zeros(0), xe, fe, np.zeros(ne))
+            np.zeros(nc, dtype=np.int64), e0, qdd, dst, np.zeros(0), xe, fe, np.zeros(ne),
+            np.full(1, -1, dtype=np.int64))
     engine._rhs(*args)
     # at rest in static equilibrium on a flat road: no acceleration, no state rates
     assert np.abs(qdd).max() < 1e-9 and np.abs(dst).max() < 1e-9

@@ -5,15 +5,16 @@ Each actuator ``a`` writes the command of its controlled element ``el[a]`` (slot
 kernel then follows, with its lag and limits). Its desired force (N, element frame, tension
 positive) is ``F_d = g_q . q + g_v . q' + g_a . q'' + g_z . r`` (``r`` the road elevations
 under the contacts, as the tyres see them; the rows ``g`` of actuator ``a`` kept by their
-nonzeros, :class:`ControlData`) and the damper's relative velocity ``v_r = g_r . q'``. The command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``;
-for a variable damper (``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off
-(``mode = 1``) ``c_max`` when ``F_d v_r > 0`` (the damper can push the way the law asks) else
-``c_min``; continuous (``mode = 0``) ``clip(F_d / v_r, c_min, c_max)`` when ``F_d v_r > 0`` else
-``c_min`` (the clipped law of Karnopp et al. 1974); for a magnetorheological damper
-(``dev = 2``, Bingham model ``F = (c0 + c0_i I) v + (fy + fy_i I) tanh(v / v0)``) a current in
-``[0, i_max]``: on-off ``i_max`` or 0 by the same rule, continuous the current whose force is
-``F_d`` at ``v_r`` (the model inverted), clipped, 0 where ``F_d v_r <= 0``; for a modified
-Bouc-Wen MR damper (``dev = 3``) ``u_max`` where ``F_d v_r > 0``, else 0 (switched).
+nonzeros, :class:`ControlData`) and the damper's relative velocity ``v_r = g_r . q'``. The
+command is, for a force device (``dev = 0``), ``clip(F_d, lo, hi)``; for a variable damper
+(``dev = 1``) a coefficient in ``[lo, hi] = [c_min, c_max]``: on-off (``mode = 1``) ``c_max``
+when ``F_d v_r > 0`` (the damper can push the way the law asks) else ``c_min``; continuous
+(``mode = 0``) ``clip(F_d / v_r, c_min, c_max)`` when ``F_d v_r > 0`` else ``c_min`` (the
+clipped law of Karnopp et al. 1974); for a magnetorheological damper (``dev = 2``, Bingham
+model ``F = (c0 + c0_i I) v + (fy + fy_i I) tanh(v / v0)``) a current in ``[0, i_max]``: on-off
+``i_max`` or 0 by the same rule, continuous the current whose force is ``F_d`` at ``v_r`` (the
+model inverted), clipped, 0 where ``F_d v_r <= 0``; for a modified Bouc-Wen MR damper
+(``dev = 3``) ``u_max`` where ``F_d v_r > 0``, else 0 (switched).
 
 Timing: ``every[a] = 0``: a continuous-time controller, evaluated from the state of every
 Runge-Kutta stage (no acceleration feedback, ``g_a = 0``). ``every[a] = m > 0``: sampled at the
