@@ -79,13 +79,45 @@ class RunRecord:
         return iter(self.data_vars)
 
     def to_dataset(self) -> xr.Dataset:
-        """The :class:`xarray.Dataset` of the run (the arrays are shared, not copied)."""
+        """The :class:`xarray.Dataset` of the run (the arrays are shared, not copied).
+
+        The indexes of the labelled dimensions (elements, coordinates, tyres...) are the same
+        for every run of a vehicle: they are built once (:func:`_label_index`) and shared,
+        which halves the dataset's construction (about 1 ms a run)."""
         import xarray as xr
 
+        coords = {k: v.as_tuple() for k, v in self.coords.items()}
+        indexes = {k: _label_index(k, v) for k, v in self.coords.items() if v.dims == (k,)}
         ds = xr.Dataset(data_vars={k: v.as_tuple() for k, v in self.data_vars.items()},
-                        coords={k: v.as_tuple() for k, v in self.coords.items()})
+                        coords=xr.Coordinates(coords, indexes=indexes))
         ds.attrs.update(self.attrs)
         return ds
+
+
+#: the labelled dimensions' indexes built so far, by name and labels (bounded)
+_INDEXES: dict[tuple[str, tuple[Any, ...]], Any] = {}
+MAX_INDEXES = 256
+
+
+def _label_index(name: str, var: RunVariable) -> Any:
+    """xarray's default index of the dimension coordinate ``name`` (as xarray builds it),
+    kept for labels (strings) and built afresh for numbers (the run's time)."""
+    import xarray as xr
+    from xarray.indexes import PandasIndex
+
+    def build() -> Any:
+        return PandasIndex.from_variables({name: xr.Variable((name,), var.values)},
+                                          options={})
+
+    if var.values.dtype.kind not in "OUS":
+        return build()
+    key = (name, tuple(var.values.tolist()))
+    idx = _INDEXES.get(key)
+    if idx is None:
+        if len(_INDEXES) >= MAX_INDEXES:
+            _INDEXES.clear()
+        idx = _INDEXES[key] = build()
+    return idx
 
 
 def _variable(v: Any) -> RunVariable:

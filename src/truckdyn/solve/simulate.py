@@ -100,14 +100,21 @@ def _speed_history(speed: Any, label: str) -> tuple[float | None, Any]:
     return u, None
 
 
-def _travel(u: float | None, hist: Any, th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _travel(u: float | None, hist: Any, dt: float, spd: np.ndarray, pos: np.ndarray,
+            s_start: float) -> None:
+    """The speed (m/s) and reference position (m, from ``s_start``) at the half-step times
+    ``k dt / 2``, into ``spd`` and ``pos`` (in place: no temporary of the run's length beyond
+    one, a long run's largest arrays after its outputs)."""
+    np.multiply(np.arange(pos.size, dtype=float), 0.5 * dt, out=pos)  # the times
     if u is not None:
-        spd = np.full(th.size, u)
-        return spd, spd * th
-    ts, us = hist
-    spd = np.interp(th, ts, us)
-    travel = np.concatenate([[0.0], np.cumsum(0.5 * (spd[1:] + spd[:-1]) * np.diff(th))])
-    return spd, travel
+        spd.fill(u)
+        pos *= u  # the travel u t
+    else:
+        ts, us = hist
+        spd[:] = np.interp(pos, ts, us)
+        pos[0] = 0.0
+        pos[1:] = np.cumsum(0.5 * (spd[1:] + spd[:-1]) * np.diff(pos))
+    pos += s_start
 
 
 def _duration_for(distance: float, u: float | None, hist: Any) -> float:
@@ -323,15 +330,16 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         raise InputError(f"duration: must be positive, got {duration}")
     nsteps = max(1, math.ceil(duration / dt - 1e-9))
     nsteps = math.ceil(nsteps / rec_every) * rec_every
-    th = np.arange(2 * nsteps + 1) * (0.5 * dt)
+    # the vehicles' speeds and positions at the half steps, in one block
+    kin = np.empty((2, len(runs), 2 * nsteps + 1))
+    spd_all, pos_all = kin[0], kin[1]
 
     # ---- where every vehicle is: reference positions at the half steps
     s_front = min((st.start for st in structures), default=None)
-    pos_all, spd_all, offs_list = [], [], []
+    offs_list = []
     lo, hi = math.inf, -math.inf
     for i, (r, (u, hist)) in enumerate(zip(runs, speeds, strict=True)):
         offs = np.array([c.offset for c in r.model.contacts], dtype=float)
-        spd, travel = _travel(u, hist, th)
         if r.start is not None:
             first = float(r.start)
         elif s_front is not None:
@@ -341,11 +349,10 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         else:
             first = 0.0
         s_start = first - float(offs.max())
-        pos_all.append(s_start + travel)
-        spd_all.append(spd)
+        _travel(u, hist, float(dt), spd_all[i], pos_all[i], s_start)
         offs_list.append(offs)
         lo = min(lo, s_start + float(offs.min()))
-        hi = max(hi, s_start + float(travel[-1]) + float(offs.max()))
+        hi = max(hi, float(pos_all[i, -1]) + float(offs.max()))
         for st in structures:  # a tyre must not start on a structure, nor fade in on it
             for c, o in zip(r.model.contacts, offs, strict=True):
                 x_c = s_start + o
@@ -407,8 +414,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
                           for r in runs])
     rd = engine.RoadData(prof=prof_rows, px0=x0, pdx=pdx,
                          offs=np.ascontiguousarray(np.concatenate(offs_list)),
-                         pos=np.ascontiguousarray(np.array(pos_all)),
-                         spd=np.ascontiguousarray(np.array(spd_all)), veh=veh,
+                         pos=pos_all, spd=spd_all, veh=veh,
                          lat=np.ascontiguousarray(lat, dtype=float))
     from truckdyn.solve.stiff import stiff_data
 
@@ -433,7 +439,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         nq, nel, ncn = m.n_dof, len(m.elements), len(m.contacts)
         meta = {"seed": seed, "speed": u, "dt": dt, "output_dt": rec_every * dt,
                 "scheme": scheme,
-                "position": pos_all[i][:: 2 * rec_every]}
+                "position": np.ascontiguousarray(pos_all[i, :: 2 * rec_every])}
         extra = None
         if structures:
             # the deflection under each tyre: the surface it saw minus the profile there
@@ -628,7 +634,8 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
     names = [e.name for e in model.elements]
     tires = [i for i, e in enumerate(model.elements) if e.role == "tire"]
     xe -= model.x_static[None, :].astype(xe.dtype)  # in place: deflection from static
-    tf = -fe[:, tires]
+    tf = fe[:, tires]  # a copy (fancy index), negated in place
+    np.negative(tf, out=tf)
     data: dict[str, Any] = {
         "displacement": (("time", "dof"), q, {"units": "m or rad",
                                               "long_name": "displacement from static"}),
@@ -649,15 +656,17 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
         "road": (("time", "contact"), road, {"units": "m",
                                              "long_name": "road elevation under contact"}),
     }
-    for pname, row in model.points.items():
-        acc = np.zeros(t.size)
-        disp = np.zeros(t.size)
-        for j, c in row.items():
-            acc += c * qdd[:, j]
-            disp += c * q[:, j]
-        data[f"accel_{pname}"] = ("time", acc, {"units": "m/s^2", "long_name":
-                                                f"vertical acceleration at {pname}"})
-        data[f"disp_{pname}"] = ("time", disp, {"units": "m"})
+    if model.points:  # every point by one product each: rows (point, time), each contiguous
+        cp = np.zeros((len(model.points), q.shape[1]))
+        for k, row in enumerate(model.points.values()):
+            for j, c in row.items():
+                cp[k, j] += c
+        accs = cp @ qdd.T  # float64, as the points were before (a float32 run too)
+        disps = cp @ q.T
+        for k, pname in enumerate(model.points):
+            data[f"accel_{pname}"] = ("time", accs[k], {"units": "m/s^2", "long_name":
+                                                        f"vertical acceleration at {pname}"})
+            data[f"disp_{pname}"] = ("time", disps[k], {"units": "m"})
     if "position" in meta:
         data["position"] = ("time", np.asarray(meta["position"])[: t.size],
                             {"units": "m", "long_name": "body CG position along the road"})
