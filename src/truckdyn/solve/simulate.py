@@ -656,13 +656,17 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
         "road": (("time", "contact"), road, {"units": "m",
                                              "long_name": "road elevation under contact"}),
     }
-    if model.points:  # every point by one product each: rows (point, time), each contiguous
-        cp = np.zeros((len(model.points), q.shape[1]))
+    if model.points:  # rows (point, time), each contiguous, from the coordinates' rows
+        # (one transposed copy each); no BLAS product: OpenBLAS's threads would spin on for
+        # milliseconds after it, doubling the CPU time of a short run
+        qdd_t = np.ascontiguousarray(qdd.T, dtype=float)
+        q_t = np.ascontiguousarray(q.T, dtype=float)
+        accs = np.zeros((len(model.points), t.size))
+        disps = np.zeros((len(model.points), t.size))
         for k, row in enumerate(model.points.values()):
             for j, c in row.items():
-                cp[k, j] += c
-        accs = cp @ qdd.T  # float64, as the points were before (a float32 run too)
-        disps = cp @ q.T
+                accs[k] += c * qdd_t[j]
+                disps[k] += c * q_t[j]
         for k, pname in enumerate(model.points):
             data[f"accel_{pname}"] = ("time", accs[k], {"units": "m/s^2", "long_name":
                                                         f"vertical acceleration at {pname}"})
