@@ -73,9 +73,13 @@ class CouplingLoads:
 
     def loads(self, qdd: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """Constraint forces for accelerations ``qdd`` and element forces ``forces`` (one row
-        per time, or single vectors)."""
-        return (np.asarray(qdd) @ self.from_acc.T + self.constant
-                + np.asarray(forces) @ self.from_forces.T)
+        per time, or single vectors). By ``einsum``'s own loops, not a BLAS product: after a
+        product over a run's history OpenBLAS's threads spin on for milliseconds, which
+        doubled the CPU time of the five-axle spatial truck's ``simulate``."""
+        qdd = np.asarray(qdd, dtype=float)
+        forces = np.asarray(forces, dtype=float)
+        return (np.einsum("...j,cj->...c", qdd, self.from_acc) + self.constant
+                + np.einsum("...e,ce->...c", forces, self.from_forces))
 
 
 @dataclass
