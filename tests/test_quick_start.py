@@ -141,3 +141,30 @@ def test_run_record_holds_what_the_dataset_holds_and_gives_the_same_metrics() ->
         for v in ds.variables:
             assert np.array_equal(np.asarray(rec[v].values), np.asarray(ds[v].values)), (name, v)
         assert json.dumps(run_metrics(rec)) == json.dumps(run_metrics(ds)), name
+
+
+def test_datasets_of_a_vehicle_share_its_label_indexes() -> None:
+    # the indexes of the labelled dimensions are built once per vehicle: the same as xarray's
+    # default ones, shared by every run's dataset, and the time index is each run's own
+    import xarray as xr
+
+    from truckdyn.road.for_run import road_for_model
+    from truckdyn.solve.simulate import simulate
+    from truckdyn.vehicle.library import load_vehicle
+
+    model = load_vehicle("two-axle-spatial")
+    road = road_for_model(model, "C", 15.0 * 4.0, 3)
+    a = simulate(model, road, 15.0, duration=2.0, dt=0.002)
+    b = simulate(model, road, 15.0, duration=4.0, dt=0.002)
+    rec = simulate(model, road, 15.0, duration=2.0, dt=0.002, as_record=True)
+    plain = xr.Dataset(data_vars={k: v.as_tuple() for k, v in rec.data_vars.items()},
+                       coords={k: v.as_tuple() for k, v in rec.coords.items()},
+                       attrs=rec.attrs)
+    assert a.identical(plain)
+    for dim in ("dof", "element", "contact", "tire"):
+        assert a.indexes[dim].equals(plain.indexes[dim]), dim
+        assert a.indexes[dim].dtype == plain.indexes[dim].dtype, dim
+        assert a.xindexes[dim] is b.xindexes[dim], dim
+    assert a.sizes["time"] != b.sizes["time"] and a.xindexes["time"] is not b.xindexes["time"]
+    tyre = str(a.tire.values[1])
+    assert float(a.tire_force.sel(tire=tyre).isel(time=0)) == float(a.tire_force[0, 1])

@@ -472,6 +472,32 @@ def test_block_inverse_keeps_exact_zeros() -> None:
     for k, g in enumerate(groups):
         lab[g] = k
     assert np.all(inv[lab[:, None] != lab[None, :]] == 0.0)
+    # kept by the matrix's bytes: the same inverse again, each call a new array
+    again = block_inverse(m)
+    assert np.array_equal(again, inv) and again is not inv
+    again[0, 0] = 99.0
+    assert block_inverse(m)[0, 0] == inv[0, 0]
+    m2 = m.copy()
+    m2[1, 1] *= 2.0  # another matrix: another inverse
+    assert block_inverse(m2)[1, 1] == pytest.approx(0.5 * inv[1, 1], rel=1e-14)
+
+
+def test_outputs_are_separate_zeroed_arrays_carved_from_one_block() -> None:
+    from truckdyn.solve import engine
+
+    nrec, n, ne, nc, nm, na = 7, 3, 4, 2, 1, 2
+    out = engine.make_outputs(nrec, n, ne, nc, nm, "float32", na)
+    shapes = {"q": (nrec, n), "qd": (nrec, n), "qdd": (nrec, n), "x": (nrec, ne),
+              "f": (nrec, ne), "r": (nrec, nc), "eta": (nrec, nm), "etad": (nrec, nm),
+              "cmd": (nrec, na), "pw": (nrec, na)}
+    for k, (name, shape) in enumerate(shapes.items()):
+        a = getattr(out, name)
+        assert a.shape == shape and a.dtype == np.float32 and a.flags.c_contiguous, name
+        assert not a.any(), name
+        a[...] = k + 1  # each its own memory: no array overlaps another
+    for k, name in enumerate(shapes):
+        assert np.all(getattr(out, name) == k + 1), name
+    assert out.status.dtype == np.int64 and out.status.shape == (3,)
 
 
 def test_rows_of_h_sum_to_the_dense_product() -> None:
