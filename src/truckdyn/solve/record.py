@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Iterator, Mapping
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -94,30 +95,25 @@ class RunRecord:
         return ds
 
 
-#: the labelled dimensions' indexes built so far, by name and labels (bounded)
-_INDEXES: dict[tuple[str, tuple[Any, ...]], Any] = {}
-MAX_INDEXES = 256
-
-
 def _label_index(name: str, var: RunVariable) -> Any:
     """xarray's default index of the dimension coordinate ``name`` (as xarray builds it),
-    kept for labels (strings) and built afresh for numbers (the run's time)."""
+    kept for labels (strings: :func:`_labels_index`) and built afresh for numbers (the run's
+    time)."""
+    if var.values.dtype.kind in "OUS":
+        return _labels_index(name, tuple(var.values.tolist()))
+    return _pandas_index(name, var.values)
+
+
+@lru_cache(maxsize=256)
+def _labels_index(name: str, labels: tuple[Any, ...]) -> Any:
+    return _pandas_index(name, np.asarray(labels))
+
+
+def _pandas_index(name: str, values: np.ndarray) -> Any:
     import xarray as xr
     from xarray.indexes import PandasIndex
 
-    def build() -> Any:
-        return PandasIndex.from_variables({name: xr.Variable((name,), var.values)},
-                                          options={})
-
-    if var.values.dtype.kind not in "OUS":
-        return build()
-    key = (name, tuple(var.values.tolist()))
-    idx = _INDEXES.get(key)
-    if idx is None:
-        if len(_INDEXES) >= MAX_INDEXES:
-            _INDEXES.clear()
-        idx = _INDEXES[key] = build()
-    return idx
+    return PandasIndex.from_variables({name: xr.Variable((name,), values)}, options={})
 
 
 def _variable(v: Any) -> RunVariable:

@@ -12,6 +12,7 @@ relative to the static state.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -410,21 +411,18 @@ class VehicleModel:
         return "\n".join(lines)
 
 
-#: inverses computed so far, by the mass matrix's bytes (every run of a vehicle needs its own
-#: again: about 0.7 ms of closure and inverses, a tenth of a minute-long run's fixed cost)
-_INVERSES: dict[tuple[tuple[int, ...], bytes], np.ndarray] = {}
-MAX_INVERSES = 128
-
-
 def block_inverse(mass: np.ndarray) -> np.ndarray:
     """Inverse of a mass matrix block by block (its coupled groups of coordinates), so that
     coordinates that share no mass term keep exact zeros in ``M^-1`` (a new array each call;
-    the inverse of a matrix seen before is kept, bounded)."""
+    the inverses of the last matrices seen are kept by their bytes: every run of a vehicle
+    needs its own again, about 0.7 ms of a minute-long run's fixed cost)."""
     mass = np.ascontiguousarray(mass, dtype=float)
-    key = (mass.shape, mass.tobytes())
-    kept = _INVERSES.get(key)
-    if kept is not None:
-        return kept.copy()
+    return _block_inverse_of(mass.shape, mass.tobytes()).copy()
+
+
+@lru_cache(maxsize=128)
+def _block_inverse_of(shape: tuple[int, ...], data: bytes) -> np.ndarray:
+    mass = np.frombuffer(data, dtype=float).reshape(shape)
     n = mass.shape[0]
     # coordinates reachable from each other through mass terms: the transitive closure of the
     # pattern by repeated squaring (a mass matrix has a few dozen coordinates at most)
@@ -441,10 +439,7 @@ def block_inverse(mass: np.ndarray) -> np.ndarray:
             ix = np.flatnonzero(reach[i])
             done[ix] = True
             out[np.ix_(ix, ix)] = np.linalg.inv(mass[np.ix_(ix, ix)])
-    if len(_INVERSES) >= MAX_INVERSES:
-        _INVERSES.clear()
-    _INVERSES[key] = out
-    return out.copy()
+    return out
 
 
 def _num_deriv(f: Any, x: float, h: float = 1e-6) -> float:
