@@ -41,6 +41,7 @@ cached on disk.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -324,9 +325,11 @@ def _integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureDat
     st = np.zeros(ns)
     st[:nstate] = s_init[:nstate]
     nr = 0
+    nd = 0
     if xs is not None:
         nr = xs.lam.shape[0]
-    wk = make_work(n, ns, ne, nin, nm, nr)
+        nd = xs.didx.shape[0]
+    wk = make_work(n, ns, ne, nin, nm, nr, nd)
     _steps(vm, ctl, rd, sd, ms, xs, nstate, dt, nsteps, rec_every, q, qd, st,
            np.zeros(nm), np.zeros(nm), wk, out)
 
@@ -363,12 +366,14 @@ class Work(NamedTuple):
     cr: np.ndarray  # (r,) complex: a stage's correction
     c1: np.ndarray  # (r,) complex: stage 1's correction
     zk: np.ndarray  # (1,) int64 the half step whose road rows zr, zrd hold (-1: none yet)
+    sv: np.ndarray  # (3, nd) deflection, rate of each diagonal state's element, the state: stage 1
 
 
 @njit(cache=True, inline="always")
-def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int) -> Work:
+def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0) -> Work:
     """Zeroed work arrays of :func:`_steps` (``n`` coordinates, ``ns`` state slots, ``ne``
-    elements, ``nin`` road contacts, ``nm`` structure modes, ``nr`` fast modes)."""
+    elements, ``nin`` road contacts, ``nm`` structure modes, ``nr`` fast modes, ``nd``
+    diagonal states)."""
     return Work(np.zeros(n + 1), np.zeros((4, n + 1)), np.zeros((4, n + 1)), np.zeros(ns),
                 np.zeros((4, ns)), np.zeros(nm), np.zeros(nm), np.zeros(nm), np.zeros((4, nm)),
                 np.zeros((4, nm)), np.zeros(nm), np.zeros((nin, nm)), np.zeros((nin, nm)),
@@ -376,7 +381,7 @@ def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int) -> Work:
                 np.empty(ne), np.empty(ne), np.zeros(ns), np.zeros((6, ns)), np.zeros(ns),
                 np.zeros((4, ns)), np.zeros(ns), np.zeros((4, nr), np.complex128),
                 np.zeros((4, nr), np.complex128), np.zeros(nr, np.complex128),
-                np.zeros(nr, np.complex128), np.full(1, -1, np.int64))
+                np.zeros(nr, np.complex128), np.full(1, -1, np.int64), np.zeros((3, nd)))
 
 
 #: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
@@ -461,14 +466,22 @@ def _exp_stage(k: int, h: float, xs: StiffStep, st: np.ndarray, qt: np.ndarray,
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _exp_after_rhs(k: int, xs: StiffStep, qt: np.ndarray, v: np.ndarray, a: np.ndarray,
-                   stt: np.ndarray, ds: np.ndarray, wk: Work) -> None:
+                   stt: np.ndarray, ds: np.ndarray, xe: np.ndarray, ve: np.ndarray,
+                   wk: Work) -> None:
     """After the right-hand side of stage ``k``: the modes' coefficients of the rate (and at
     stage 0 of the state; those of the later stages follow from them, :func:`_exp_stage`),
-    and the diagonal states' remainders ``s' - lam s``."""
+    and the diagonal states' remainders ``s' - lam s``; at stage 0 also the deflection and
+    rate of each diagonal state's element (the start of :func:`_kink_substeps`)."""
     if xs.lam.shape[0] > 0:
         if k == 0:
             _project(xs, qt, v, stt, wk.pu[0])
         _project(xs, v, a, ds, wk.pf[k])
+    if k == 0:
+        for t in range(xs.didx.shape[0]):
+            e = xs.del_[t]
+            wk.sv[0, t] = xe[e]
+            wk.sv[1, t] = ve[e]
+            wk.sv[2, t] = stt[xs.didx[t]]
     for t in range(xs.didx.shape[0]):
         j = xs.didx[t]
         wk.sn[k, j] = ds[j] - wk.lam[j] * stt[j]
@@ -569,6 +582,111 @@ def _exp_diagonal_end(xs: StiffStep, st: np.ndarray, wk: Work) -> None:
                         + sco[4, j] * 2.0 * (sn[1, j] + sn[2, j]) + sco[5, j] * sn[3, j])
 
 
+#: a diagonal state's step is integrated again in sub-steps when its Jacobian at the step's end
+#: differs from the one the step froze by more than this fraction of the larger
+KINK_CHANGE = 0.5
+#: ... and the larger is at least this stiff, ``|lam| dt`` (below, the frozen one is exact enough)
+KINK_STIFF = 0.1
+#: the sub-steps' ``|lam| dt_sub``, and at most this many sub-steps (RK4 is stable to 2.78)
+KINK_SUB_Z = 1.5
+KINK_SUB_MAX = 64
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _hermite(s: float) -> tuple[float, float, float, float]:
+    """The cubic Hermite basis ``(h00, h10, h01, h11)`` at ``s`` in [0, 1]."""
+    s2 = s * s
+    s3 = s2 * s
+    return 2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2
+
+
+@njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
+def _kink_substeps(vm: EngineModel, xs: StiffStep, h: float, q: np.ndarray, qd: np.ndarray,
+                   st: np.ndarray, wk: Work) -> None:
+    """Diagonal states whose law has a kink inside the step, integrated again in sub-steps.
+
+    ETDRK4 freezes a state's Jacobian ``lam = d s'/d s`` over the step. A Besinger damper's
+    ``lam = -k / Fc'(v_d)`` changes within a step where its law bends: through the knee
+    ``Ce vlim`` into the blow-off branch (zero on the plateau, ``-k1 / Cb`` above), and, most
+    often, where the damper speed passes through the bend of the smooth law near zero
+    (``Fc'`` between ``c2`` and ``c1 + c2`` over ``|v| ~ alpha``), twice per oscillation. The
+    frozen value then misses the state's end: by up to a quarter of the force at a knee, and
+    by enough at the bends to make the damper forces' RMS 0.5-0.8 % off at 8 ms
+    (BENCHMARKS.md).
+    Where the slope at the step's end (a forward difference at the new state, deflection and
+    rate) differs from the frozen one by more than :data:`KINK_CHANGE` of the larger (and that
+    one is stiff, ``|lam| h >`` :data:`KINK_STIFF`), the state alone is integrated again from
+    the step's start by ``m`` classical RK4 sub-steps (``|lam| h / m <=`` :data:`KINK_SUB_Z`),
+    with its element's deflection and rate along the step as cubic Hermite interpolants of
+    their values and rates at its two ends: the start (stage 1) and the end (the updated
+    coordinates), with the accelerations of stages 1 and 4 as the rate's slopes. Only a state
+    that is its element's only one, of an element not on the road (``xs.dsub``), so that the
+    element's law needs nothing else along the step. The step's other unknowns keep their
+    values: the state's error at the kink is what the step's end and the next step see."""
+    dsx = wk.dsx
+    acc = wk.acc
+    for t in range(xs.didx.shape[0]):
+        if xs.dsub[t] == 0:
+            continue
+        j = xs.didx[t]
+        e = xs.del_[t]
+        o = vm.soff[e]
+        kind = vm.kind[e]
+        x0 = wk.sv[0, t]
+        v0 = wk.sv[1, t]
+        x1 = vm.x0[e]
+        v1 = 0.0
+        a0 = 0.0
+        a1 = 0.0
+        for k in range(vm.g_n[e]):
+            c = vm.g_val[e, k]
+            i = np.uint64(vm.g_idx[e, k])
+            x1 += c * q[i]
+            v1 += c * qd[i]
+            a0 += c * acc[0, i]
+            a1 += c * acc[3, i]
+        y1 = st[j]
+        lam0 = wk.lam[j]
+        # the slope at the end
+        element_eval_at(kind, vm.par, e, x1, v1, st, o, dsx)
+        b = dsx[j]
+        d = 1e-7 * (abs(y1) + h * abs(b)) + 1e-14
+        st[j] = y1 + d
+        element_eval_at(kind, vm.par, e, x1, v1, st, o, dsx)
+        lam1 = (dsx[j] - b) / d
+        st[j] = y1
+        big = max(abs(lam0), abs(lam1))
+        if not (big * h > KINK_STIFF and abs(lam1 - lam0) > KINK_CHANGE * big):
+            continue
+        m = min(KINK_SUB_MAX, max(2, math.ceil(big * h / KINK_SUB_Z)))
+        hs = h / m
+        y = wk.sv[2, t]
+        for i in range(m):
+            # RK4 on y' = s'(x(tau), v(tau), y), tau = i hs .. (i + 1) hs
+            ka = 0.0
+            yk = y
+            ksum = 0.0
+            for stage in range(4):
+                if stage == 0:
+                    sf = i / m
+                    yk = y
+                elif stage < 3:
+                    sf = (i + 0.5) / m
+                    yk = y + 0.5 * hs * ka
+                else:
+                    sf = (i + 1.0) / m
+                    yk = y + hs * ka
+                p00, p10, p01, p11 = _hermite(sf)
+                xk = p00 * x0 + p10 * h * v0 + p01 * x1 + p11 * h * v1
+                vk = p00 * v0 + p10 * h * a0 + p01 * v1 + p11 * h * a1
+                st[j] = yk
+                element_eval_at(kind, vm.par, e, xk, vk, st, o, dsx)
+                ka = dsx[j]
+                ksum += (1.0 if stage == 0 or stage == 3 else 2.0) * ka
+            y = y + hs / 6.0 * ksum
+        st[j] = y
+
+
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
            ms: ModalStep, xs: StiffStep | None, nstate: int, dt: float, nsteps: int, rec_every: int,
@@ -650,7 +768,7 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
             if xs is not None:
                 if k == 0 and xs.sflag != 0:
                     _state_jacobian(vm, xs, h, stt, dst[0], xe, ve, wk)
-                _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], wk)
+                _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], xe, ve, wk)
             if k == 0 and to_rec == 0:
                 bad = -1
                 for e in range(ne):
@@ -705,6 +823,8 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
             st[j] += h / 6.0 * (dst[0, j] + 2.0 * dst[1, j] + 2.0 * dst[2, j] + dst[3, j])
         if xs is not None:
             _exp_update(h, xs, q, qd, st, wk)
+            if xs.sflag != 0:
+                _kink_substeps(vm, xs, h, q, qd, st, wk)
         for m in range(nm):
             if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
                 gab = 2.0 * (ea[1, m] + ea[2, m])

@@ -153,7 +153,9 @@ class StiffStep(NamedTuple):
     states ``didx`` (of elements ``del_``) go instead by ETDRK4 with the diagonal of their
     Jacobian frozen over the step (``lam_j = d s_j' / d s_j`` by a finite difference at the
     step's start; RK4 where it is not
-    negative); ``sflag`` is 1 when there are any.
+    negative); ``sflag`` is 1 when there are any. A diagonal state with ``dsub`` 1 (the only
+    state of an element that is not a road contact) is integrated again over a step in which
+    its Jacobian changes across a kink of its law (:func:`truckdyn.solve.engine._kink_substeps`).
     """
 
     on: int
@@ -175,6 +177,7 @@ class StiffStep(NamedTuple):
     sflag: int
     didx: np.ndarray  # (nd,) int64
     del_: np.ndarray  # (nd,) int64
+    dsub: np.ndarray  # (nd,) int64: 1 where the state is sub-stepped across a kink
 
 
 def _nonzeros(m: np.ndarray, n: int, rows_are_modes: bool,
@@ -195,16 +198,20 @@ def _nonzeros(m: np.ndarray, n: int, rows_are_modes: bool,
 
 def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | None = None,
                w: np.ndarray | None = None, diag_states: np.ndarray | None = None,
-               diag_elements: np.ndarray | None = None) -> StiffStep:
+               diag_elements: np.ndarray | None = None,
+               diag_substep: np.ndarray | None = None) -> StiffStep:
     """The :class:`StiffStep` of a model with ``n`` coordinates for the step ``h``: the fast
     modes ``lam`` (r,) with right eigenvectors ``v`` (2n + ns, r) and left ``w`` (r, 2n + ns),
     ``w v = I``, and the diagonal states (indices ``diag_states`` of elements
-    ``diag_elements``); off (the classical RK4) with neither."""
+    ``diag_elements``, sub-stepped across kinks where ``diag_substep`` is true); off (the
+    classical RK4) with neither."""
     lam = np.zeros(0, dtype=complex) if lam is None else np.asarray(lam, dtype=complex)
     r = lam.size
     didx = np.zeros(0, np.int64) if diag_states is None else np.asarray(diag_states, np.int64)
     delm = np.zeros(0, np.int64) if diag_elements is None else np.asarray(diag_elements,
                                                                             np.int64)
+    dsub = (np.zeros(didx.size, np.int64) if diag_substep is None
+            else np.asarray(diag_substep, np.int64))
     if r:
         wi, wj, wp, wv = _nonzeros(np.asarray(w, dtype=complex), n, True)
         vi, vj, vp, vv = _nonzeros(np.asarray(v, dtype=complex), n, False)
@@ -224,7 +231,8 @@ def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | 
                      c(0.5 * h * (q1 - 1.0)), c(h * (p1 - 3.0 * p2 + 4.0 * p3) - sixth),
                      c(h * (p2 - 2.0 * p3) - sixth), c(h * (-p2 + 4.0 * p3) - sixth),
                      wi, wj, wp, wv, vi, vj, vp, vv, int(didx.size > 0),
-                     np.ascontiguousarray(didx), np.ascontiguousarray(delm))
+                     np.ascontiguousarray(didx), np.ascontiguousarray(delm),
+                     np.ascontiguousarray(dsub))
 
 
 #: ``1/(j + 3)!`` for ``j = 17 .. 0`` (Horner's order): phi3's series

@@ -11,7 +11,11 @@ linear part of two kinds, see :class:`~truckdyn.solve.etd.StiffStep`:
 * **fast modes** of the rest (coordinates, rates, and the states that do not relax at rest,
   such as a leaf spring's friction force): the eigenmodes of its static linearisation with
   ``|lambda| dt >`` :data:`FAST_MODE_LIMIT`, e.g. the 73 Hz pitch of a light balance beam
-  carried by its leaf springs' stuck friction.
+  carried by its leaf springs' stuck friction, and at 8 ms the axle-hop modes.
+
+A relaxing state whose Jacobian changes within a step across a kink (or a sharp bend) of its
+element's law is integrated again in sub-steps along the step
+(:func:`truckdyn.solve.engine._kink_substeps`).
 
 Everything else (the slow modes, every nonlinearity and the couplings) stays in the explicit
 remainder, integrated to fourth order with RK4's stages.
@@ -34,8 +38,11 @@ SCHEMES = ("rk4", "exponential")
 COSINE_MIN = 1e-8
 
 #: modes with ``|lambda| dt`` above this go into the exponential scheme's linear part (RK4 is
-#: stable up to 2.8 on the imaginary axis and 2.78 on the real one: the rest is well inside)
-FAST_MODE_LIMIT = 1.0
+#: stable up to 2.8 on the imaginary axis and 2.78 on the real one: the rest is well inside).
+#: 0.5 takes in the axle-hop modes at 8 ms (``|lambda| dt`` 0.54-0.65 for the built-in trucks),
+#: whose amplitude RK4 damps there by a few tenths of a percent in the damper forces (with 1.0
+#: the forces were up to 0.52 % off at 8 ms; BENCHMARKS.md); it costs 2-5 more modes
+FAST_MODE_LIMIT = 0.5
 
 
 def check_scheme(scheme: Any, where: str = "scheme") -> str:
@@ -110,7 +117,7 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
         return stiff_step(n, dt)
     nss = [int(m.state_offsets()[1]) for m in models]
     size = 2 * n + sum(nss)
-    lams, vs, ws, didx, delm = [], [], [], [], []
+    lams, vs, ws, didx, delm, dsub = [], [], [], [], [], []
     oq = os_ = oe = 0
     for m, nsm in zip(models, nss, strict=True):
         diag, lam, vr, wl = fast_block(m)
@@ -120,6 +127,9 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
                 if diag[soff[e] + i]:
                     didx.append(os_ + soff[e] + i)
                     delm.append(oe + e)
+                    # a kink of its law is resolved by sub-steps of this state alone: it must
+                    # be its element's only state, and the element must not roll on the road
+                    dsub.append(int(el.component.n_states == 1 and el.contact < 0))
         nm = m.n_dof
         rows = np.concatenate([oq + np.arange(nm), n + oq + np.arange(nm),
                                2 * n + os_ + np.arange(nsm)])
@@ -147,4 +157,4 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
     return stiff_step(n, dt, np.array(lams, dtype=complex),
                       np.array(vs, dtype=complex).T.reshape(size, r),
                       np.array(ws, dtype=complex).reshape(r, size), np.array(didx, np.int64),
-                      np.array(delm, np.int64))
+                      np.array(delm, np.int64), np.array(dsub, np.int64))
