@@ -236,7 +236,7 @@ def test_kink_substeps_resolve_a_blow_off() -> None:
     qd = np.array([v1, 0.0])
     st = np.zeros(1 + MAXSTATE)
     st[0] = y_frozen
-    engine._kink_substeps(one, xs, h, q, qd, st, wk)
+    engine._kink_substeps(one, xs, h, q, qd, st, wk, False)
     assert abs(y_frozen - y_true) > 0.05 * abs(y_true)  # the frozen slope misses the knee
     assert abs(st[0] - y_true) < 2e-3 * abs(y_true), (st[0], y_true, y_frozen)
 

@@ -367,6 +367,7 @@ class Work(NamedTuple):
     c1: np.ndarray  # (r,) complex: stage 1's correction
     zk: np.ndarray  # (1,) int64 the half step whose road rows zr, zrd hold (-1: none yet)
     sv: np.ndarray  # (3, nd) deflection, rate of each diagonal state's element, the state: stage 1
+    lc: np.ndarray  # (2, nd) its slope at the last step's end, and 1 where the next step takes it
 
 
 @njit(cache=True, inline="always")
@@ -381,7 +382,8 @@ def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0)
                 np.empty(ne), np.empty(ne), np.zeros(ns), np.zeros((6, ns)), np.zeros(ns),
                 np.zeros((4, ns)), np.zeros(ns), np.zeros((4, nr), np.complex128),
                 np.zeros((4, nr), np.complex128), np.zeros(nr, np.complex128),
-                np.zeros(nr, np.complex128), np.full(1, -1, np.int64), np.zeros((3, nd)))
+                np.zeros(nr, np.complex128), np.full(1, -1, np.int64), np.zeros((3, nd)),
+                np.zeros((2, nd)))
 
 
 #: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
@@ -508,9 +510,13 @@ def _state_jacobian(vm: EngineModel, xs: StiffStep, h: float, st: np.ndarray, ds
         sp = s0 + h * ds[j]
         b = ds[j]
         lam = 0.0
+        # the slope at the last step's end, where _kink_substeps took it (the same point, the
+        # same difference: the same bits), saves the first evaluation
+        carried = wk.lc[1, t] != 0.0
+        wk.lc[1, t] = 0.0
         # one inlined copy of the element dispatch for the (up to) three evaluations: at
         # s0 + d; if that slope is not negative, at Euler's end sp and at sp + dp
-        for it in range(3):
+        for it in range(0 if carried else 3):
             if it == 0:
                 st[j] = s0 + d
             elif it == 1:
@@ -526,6 +532,8 @@ def _state_jacobian(vm: EngineModel, xs: StiffStep, h: float, st: np.ndarray, ds
             if lam < 0.0:
                 break
         st[j] = s0
+        if carried:
+            lam = wk.lc[0, t]
         if not lam < 0.0:
             wk.lam[j] = 0.0
             continue
@@ -602,7 +610,7 @@ def _hermite(s: float) -> tuple[float, float, float, float]:
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
 def _kink_substeps(vm: EngineModel, xs: StiffStep, h: float, q: np.ndarray, qd: np.ndarray,
-                   st: np.ndarray, wk: Work) -> None:
+                   st: np.ndarray, wk: Work, carry: bool) -> None:
     """Diagonal states whose law has a kink inside the step, integrated again in sub-steps.
 
     ETDRK4 freezes a state's Jacobian ``lam = d s'/d s`` over the step. A Besinger damper's
@@ -622,7 +630,11 @@ def _kink_substeps(vm: EngineModel, xs: StiffStep, h: float, q: np.ndarray, qd: 
     coordinates), with the accelerations of stages 1 and 4 as the rate's slopes. Only a state
     that is its element's only one, of an element not on the road (``xs.dsub``), so that the
     element's law needs nothing else along the step. The step's other unknowns keep their
-    values: the state's error at the kink is what the step's end and the next step see."""
+    values: the state's error at the kink is what the step's end and the next step see.
+
+    Where the slope at the end is not sub-stepped, it is the next step's frozen slope (the
+    same point and difference :func:`_state_jacobian` would take), kept in ``wk.lc`` when
+    ``carry`` (no controllers: their commands may change an element's law between the steps)."""
     dsx = wk.dsx
     acc = wk.acc
     for t in range(xs.didx.shape[0]):
@@ -657,6 +669,9 @@ def _kink_substeps(vm: EngineModel, xs: StiffStep, h: float, q: np.ndarray, qd: 
         st[j] = y1
         big = max(abs(lam0), abs(lam1))
         if not (big * h > KINK_STIFF and abs(lam1 - lam0) > KINK_CHANGE * big):
+            if carry and lam1 < 0.0:  # the next step's frozen slope
+                wk.lc[0, t] = lam1
+                wk.lc[1, t] = 1.0
             continue
         m = min(KINK_SUB_MAX, max(2, math.ceil(big * h / KINK_SUB_Z)))
         hs = h / m
@@ -824,7 +839,7 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
         if xs is not None:
             _exp_update(h, xs, q, qd, st, wk)
             if xs.sflag != 0:
-                _kink_substeps(vm, xs, h, q, qd, st, wk)
+                _kink_substeps(vm, xs, h, q, qd, st, wk, na == 0)
         for m in range(nm):
             if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
                 gab = 2.0 * (ea[1, m] + ea[2, m])
