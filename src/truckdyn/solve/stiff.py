@@ -37,6 +37,13 @@ SCHEMES = ("rk4", "exponential")
 #: into the linear part (near 0: a defective eigenvalue, whose projection is ill-defined)
 COSINE_MIN = 1e-8
 
+#: a relaxing state is sub-stepped across the kinks of its law only where it relaxes faster
+#: than the step at rest, ``|d s'/d s| dt`` above this: slower, the frozen slope is accurate
+#: (measured without sub-steps: the built-in dampers' forces within 0.25 % at 8 ms where this
+#: is 1.0, the articulated trucks and the truck-trailer, and within 0.13 % at 4 ms, where it
+#: is 0.5-1.33; BENCHMARKS.md)
+KINK_STEP_MIN = 1.2
+
 #: modes with ``|lambda| dt`` above this go into the exponential scheme's linear part (RK4 is
 #: stable up to 2.8 on the imaginary axis and 2.78 on the real one: the rest is well inside).
 #: 0.5 takes in the axle-hop modes at 8 ms (``|lambda| dt`` 0.54-0.65 for the built-in trucks),
@@ -96,8 +103,15 @@ def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
         v[idx] = vr
         w[:, idx] = wl / norm[:, None]
         cache.clear()
-        cache[key] = (diag, lam, v, w)
-    return cache[key]
+        cache[key] = (diag, lam, v, w, np.diag(jac)[2 * n:].copy())
+    return cache[key][:4]
+
+
+def static_state_slopes(model: Any) -> np.ndarray:
+    """``d s_j' / d s_j`` of every element state of ``model`` at static equilibrium, 1/s (the
+    Jacobian's diagonal that :func:`fast_block` classifies the states by; cached with it)."""
+    fast_block(model)
+    return next(iter(model.__dict__["_fast_block_cache"].values()))[4]
 
 
 def relaxing_elements(model: Any) -> set[str]:
@@ -121,6 +135,7 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
     oq = os_ = oe = 0
     for m, nsm in zip(models, nss, strict=True):
         diag, lam, vr, wl = fast_block(m)
+        slopes = static_state_slopes(m)
         soff, _ = m.state_offsets()
         for e, el in enumerate(m.elements):
             for i in range(el.component.n_states):
@@ -128,8 +143,10 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
                     didx.append(os_ + soff[e] + i)
                     delm.append(oe + e)
                     # a kink of its law is resolved by sub-steps of this state alone: it must
-                    # be its element's only state, and the element must not roll on the road
-                    dsub.append(int(el.component.n_states == 1 and el.contact < 0))
+                    # be its element's only state, the element must not roll on the road, and
+                    # the state must relax faster than the step
+                    dsub.append(int(el.component.n_states == 1 and el.contact < 0
+                                    and abs(slopes[soff[e] + i]) * dt > KINK_STEP_MIN))
         nm = m.n_dof
         rows = np.concatenate([oq + np.arange(nm), n + oq + np.arange(nm),
                                2 * n + os_ + np.arange(nsm)])
