@@ -162,6 +162,22 @@ def test_element_forces_within_half_a_percent_at_8_ms(road: object, name: str) -
     assert np.max(np.abs(a - b) / b) < 0.005
 
 
+def test_kink_substeps_only_for_states_faster_than_the_step() -> None:
+    """Sub-steps for the relaxing states with ``|d s'/d s| dt > 1.2`` at rest: the two-axle
+    truck's dampers (200-214 1/s) at 8 ms, not at 4 ms; the articulated truck's (125 1/s) not
+    at 8 ms."""
+    from truckdyn.solve.stiff import KINK_STEP_MIN, static_state_slopes
+
+    two = load_vehicle("two-axle-planar")
+    slopes = static_state_slopes(two)
+    assert np.all(slopes[slopes < 0] * -8e-3 > KINK_STEP_MIN)
+    assert stiff_data([two], 8e-3, "exponential").dsub.tolist() == [1, 1]
+    assert stiff_data([two], 4e-3, "exponential").dsub.tolist() == [0, 0]
+    artic = load_vehicle("five-axle-artic-planar")
+    xs = stiff_data([artic], 8e-3, "exponential")
+    assert xs.didx.size > 0 and not xs.dsub.any()
+
+
 def test_kink_substeps_resolve_a_blow_off() -> None:
     """A step through a Besinger damper's knee into its blow-off branch: the sub-stepped state
     at the step's end equals the state integrated by a fine RK4 along the same prescribed
