@@ -368,6 +368,8 @@ class Work(NamedTuple):
     zk: np.ndarray  # (1,) int64 the half step whose road rows zr, zrd hold (-1: none yet)
     sv: np.ndarray  # (3, nd) deflection, rate of each diagonal state's element, the state: stage 1
     lc: np.ndarray  # (2, nd) its slope at the last step's end, and 1 where the next step takes it
+    sr: np.ndarray  # (r,) a projection's real and imaginary sums by mode
+    si: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -383,7 +385,7 @@ def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0)
                 np.zeros((4, ns)), np.zeros(ns), np.zeros((4, nr), np.complex128),
                 np.zeros((4, nr), np.complex128), np.zeros(nr, np.complex128),
                 np.zeros(nr, np.complex128), np.full(1, -1, np.int64), np.zeros((3, nd)),
-                np.zeros((2, nd)))
+                np.zeros((2, nd)), np.zeros(nr), np.zeros(nr))
 
 
 #: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
@@ -392,32 +394,43 @@ _C = (0.0, 0.5, 0.5, 1.0)
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _project(xs: StiffStep, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-             out: np.ndarray) -> None:
+             out: np.ndarray, wk: Work) -> None:
     """``out = W (a, b, c)``: the fast modes' coefficients of a vector whose coordinate, rate
-    and state parts are ``a``, ``b``, ``c`` (``W`` by its nonzeros, sorted by part)."""
-    for i in range(out.shape[0]):
-        out[i] = 0j
-    o = xs.wo
-    for t in range(o[0], o[1]):
-        out[xs.wi[t]] += xs.wv[t] * a[xs.wj[t]]
-    for t in range(o[1], o[2]):
-        out[xs.wi[t]] += xs.wv[t] * b[xs.wj[t]]
-    for t in range(o[2], o[3]):
-        out[xs.wi[t]] += xs.wv[t] * c[xs.wj[t]]
+    and state parts are ``a``, ``b``, ``c`` (``W`` by its nonzero columns, sorted by part;
+    the modes' real and imaginary sums kept apart in ``wk.sr``, ``wk.si``)."""
+    r = out.shape[0]
+    sr = wk.sr
+    si = wk.si
+    for i in range(r):
+        sr[i] = 0.0
+        si[i] = 0.0
+    o = xs.wco
+    for p in range(3):
+        x = a if p == 0 else (b if p == 1 else c)
+        for t in range(o[p], o[p + 1]):
+            y = x[xs.wcj[t]]
+            for i in range(r):
+                sr[i] += xs.wcr[t, i] * y
+                si[i] += xs.wci[t, i] * y
+    for i in range(r):
+        out[i] = complex(sr[i], si[i])
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _correct(xs: StiffStep, cr: np.ndarray, a: np.ndarray, b: np.ndarray,
              c: np.ndarray) -> None:
-    """``(a, b, c) += Re(V cr)`` (``V`` by its nonzeros, sorted by part; a conjugate pair of
-    modes is stored once, its column doubled)."""
-    o = xs.vo
-    for t in range(o[0], o[1]):
-        a[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
-    for t in range(o[1], o[2]):
-        b[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
-    for t in range(o[2], o[3]):
-        c[xs.vj[t]] += (xs.vv[t] * cr[xs.vi[t]]).real
+    """``(a, b, c) += Re(V cr)`` (``V`` by its nonzero rows, sorted by part, each row's ``r``
+    products summed before it is added; a conjugate pair of modes is stored once, its column
+    doubled)."""
+    r = cr.shape[0]
+    o = xs.vco
+    for p in range(3):
+        x = a if p == 0 else (b if p == 1 else c)
+        for t in range(o[p], o[p + 1]):
+            s = 0.0
+            for i in range(r):
+                s += xs.vcr[t, i] * cr[i].real - xs.vci[t, i] * cr[i].imag
+            x[xs.vcj[t]] += s
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
@@ -476,8 +489,8 @@ def _exp_after_rhs(k: int, xs: StiffStep, qt: np.ndarray, v: np.ndarray, a: np.n
     rate of each diagonal state's element (the start of :func:`_kink_substeps`)."""
     if xs.lam.shape[0] > 0:
         if k == 0:
-            _project(xs, qt, v, stt, wk.pu[0])
-        _project(xs, v, a, ds, wk.pf[k])
+            _project(xs, qt, v, stt, wk.pu[0], wk)
+        _project(xs, v, a, ds, wk.pf[k], wk)
     if k == 0:
         for t in range(xs.didx.shape[0]):
             e = xs.del_[t]

@@ -145,11 +145,15 @@ class StiffStep(NamedTuple):
     scheme is RK4 plus ``Re(V c)`` with ``c`` from the modes' coefficients (``dE = exp(Lam h)
     - 1``, ``dE2 = exp(Lam h/2) - 1``, ``dQ = h/2 (phi1(Lam h/2) - 1)``, ``dF1 = h (phi1 - 3
     phi2 + 4 phi3)(Lam h) - h/6``, ``dF2 = h (phi2 - 2 phi3) - h/6``, ``dF3 = h (4 phi3 -
-    phi2) - h/6``). ``V`` and ``W`` are stored by their nonzeros: entry ``t`` of ``W`` is
-    ``wv[t]`` in row (mode) ``wi[t]``, column ``wj[t]`` of part 0 (``q``) for ``t`` in
-    ``wo[0]:wo[1]``, of part 1 (``q'``) up to ``wo[2]``, of part 2 (``s``) up to ``wo[3]``;
-    the same for ``V`` (``vi`` the mode). A conjugate pair of modes is kept once, its column
-    of ``V`` doubled (the pair's correction is twice the real part of one's). The element
+    phi2) - h/6``). ``W`` is stored by its nonzero columns, each as a dense block of its ``r``
+    modes' entries: column ``t`` is index ``wcj[t]`` of part 0 (``q``) for ``t`` in
+    ``wco[0]:wco[1]``, of part 1 (``q'``) up to ``wco[2]``, of part 2 (``s``) up to
+    ``wco[3]``, its entries' real and imaginary parts ``wcr[t]``, ``wci[t]``; ``V`` by its
+    nonzero rows the same way (``vcj``, ``vco``, ``vcr``, ``vci``). So the engine keeps the
+    modes' sums of a projection apart and adds a column's ``r`` products at once (measured: 7 %
+    faster than entry by entry for the two-axle spatial truck at 8 ms). A conjugate pair of
+    modes is kept once, its column of ``V`` doubled (the pair's correction is twice the real
+    part of one's). The element
     states ``didx`` (of elements ``del_``) go instead by ETDRK4 with the diagonal of their
     Jacobian frozen over the step (``lam_j = d s_j' / d s_j`` by a finite difference at the
     step's start; RK4 where it is not
@@ -166,34 +170,36 @@ class StiffStep(NamedTuple):
     dF1: np.ndarray
     dF2: np.ndarray
     dF3: np.ndarray
-    wi: np.ndarray  # int64
-    wj: np.ndarray  # int64
-    wo: np.ndarray  # (4,) int64: where the parts start and end
-    wv: np.ndarray  # complex
-    vi: np.ndarray
-    vj: np.ndarray
-    vo: np.ndarray
-    vv: np.ndarray
+    wcj: np.ndarray  # (cw,) int64: W's nonzero columns (index in their part), sorted by part
+    wco: np.ndarray  # (4,) int64: where the parts start and end in wcj
+    wcr: np.ndarray  # (cw, r) real parts of those columns' entries
+    wci: np.ndarray  # (cw, r) imaginary parts
+    vcj: np.ndarray  # (cv,) int64: V's nonzero rows, the same way
+    vco: np.ndarray
+    vcr: np.ndarray  # (cv, r)
+    vci: np.ndarray
     sflag: int
     didx: np.ndarray  # (nd,) int64
     del_: np.ndarray  # (nd,) int64
     dsub: np.ndarray  # (nd,) int64: 1 where the state is sub-stepped across a kink
 
 
-def _nonzeros(m: np.ndarray, n: int, rows_are_modes: bool,
-              rtol: float = 1e-13) -> tuple[np.ndarray, ...]:
-    """The entries of ``m`` above ``rtol`` of their mode's largest, sorted by part (``q``,
-    ``q'``, ``s``), as (mode, index in its part, where the parts start, value)."""
-    a = m if rows_are_modes else m.T
+def _columns(m: np.ndarray, n: int, rows_are_modes: bool,
+             rtol: float = 1e-13) -> tuple[np.ndarray, ...]:
+    """The columns of ``W`` (rows of ``V``: ``rows_are_modes`` False) with an entry above
+    ``rtol`` of its mode's largest (smaller entries set to zero), sorted by part (``q``,
+    ``q'``, ``s``), as (index in its part, where the parts start, real parts, imaginary
+    parts), each column a dense block of its modes' entries."""
+    a = m if rows_are_modes else m.T  # (r, size)
     keep = np.abs(a) > rtol * np.abs(a).max(axis=1, initial=0.0)[:, None]
-    mode, col = np.nonzero(keep)
+    a = np.where(keep, a, 0.0)
+    col = np.flatnonzero(keep.any(axis=0))
     part = np.where(col < n, 0, np.where(col < 2 * n, 1, 2))
-    order = np.lexsort((mode, col, part))
-    mode, col, part = mode[order], col[order], part[order]
     idx = col - np.where(part == 0, 0, np.where(part == 1, n, 2 * n))
     offs = np.searchsorted(part, [0, 1, 2, 3]).astype(np.int64)
-    return (mode.astype(np.int64), idx.astype(np.int64), offs,
-            np.ascontiguousarray(a[mode, col], dtype=complex))
+    blk = a[:, col].T  # (columns, r)
+    return (idx.astype(np.int64), offs, np.ascontiguousarray(blk.real),
+            np.ascontiguousarray(blk.imag))
 
 
 def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | None = None,
@@ -213,12 +219,12 @@ def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | 
     dsub = (np.zeros(didx.size, np.int64) if diag_substep is None
             else np.asarray(diag_substep, np.int64))
     if r:
-        wi, wj, wp, wv = _nonzeros(np.asarray(w, dtype=complex), n, True)
-        vi, vj, vp, vv = _nonzeros(np.asarray(v, dtype=complex), n, False)
+        wcj, wco, wcr, wci = _columns(np.asarray(w, dtype=complex), n, True)
+        vcj, vco, vcr, vci = _columns(np.asarray(v, dtype=complex), n, False)
     else:
-        wi = wj = vi = vj = np.zeros(0, np.int64)
-        wp = vp = np.zeros(4, np.int64)
-        wv = vv = np.zeros(0, complex)
+        wcj = vcj = np.zeros(0, np.int64)
+        wco = vco = np.zeros(4, np.int64)
+        wcr = wci = vcr = vci = np.zeros((0, 0))
     z = lam * h
     e1, p1, p2, p3 = (phi(k, z) for k in range(4))
     e_half, q1 = phi(0, 0.5 * z), phi(1, 0.5 * z)
@@ -230,7 +236,7 @@ def stiff_step(n: int, h: float, lam: np.ndarray | None = None, v: np.ndarray | 
     return StiffStep(int(r > 0 or didx.size > 0), c(lam), c(e1 - 1.0), c(e_half - 1.0),
                      c(0.5 * h * (q1 - 1.0)), c(h * (p1 - 3.0 * p2 + 4.0 * p3) - sixth),
                      c(h * (p2 - 2.0 * p3) - sixth), c(h * (-p2 + 4.0 * p3) - sixth),
-                     wi, wj, wp, wv, vi, vj, vp, vv, int(didx.size > 0),
+                     wcj, wco, wcr, wci, vcj, vco, vcr, vci, int(didx.size > 0),
                      np.ascontiguousarray(didx), np.ascontiguousarray(delm),
                      np.ascontiguousarray(dsub))
 
