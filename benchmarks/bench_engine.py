@@ -32,6 +32,9 @@ from specialised_kernel import capture_engine_call, fresh_outputs, specialise
 
 SPEED = 60 / 3.6
 DURATION = 60.0
+#: the vehicle and the shipped structure of the run on a structure
+ON_STRUCTURE = "three-axle-balanced-planar"
+STRUCTURE = "bridge-25m"
 
 
 def best(fn, n: int = 7) -> float:
@@ -66,30 +69,49 @@ def main() -> None:
         def run(m=m, road=road, dt=dt):
             return simulate(m, road, SPEED, duration=DURATION, dt=dt, output_dt=4e-3)
 
-        run()
-        args, _kw = capture_engine_call(m, run)
-        vm, _ctl, rd, _sd, _ms, _xs, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
-        mod = specialise(m)
-        sargs = (vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0)
-        out_s = fresh_outputs(out)
-        mod.integrate(*sargs, out_s)
-        t_gen = best(lambda args=args: engine.integrate(*args[:-1], fresh_outputs(args[-1])))
-        t_spec = best(lambda mod=mod, sargs=sargs, out=out: mod.integrate(
-            *sargs, fresh_outputs(out)))
-        t_sim = best(run)
-        out_g = fresh_outputs(out)
-        engine.integrate(*args[:-1], out_g)
-        diff = 0.0
-        for a, b in ((out_g.q, out_s.q), (out_g.f, out_s.f)):
-            rng = np.ptp(b, axis=0)
-            rng[rng == 0] = 1.0
-            diff = max(diff, float(np.max(np.abs(a - b) / rng)))
-        ratios.append(t_gen / t_spec)
-        print(f"{name:32s} {dt * 1e3:5.2g}ms {t_gen * 1e3:7.1f}ms {t_spec * 1e3:7.1f}ms "
-              f"{t_gen / t_spec:6.2f} {t_sim * 1e3:7.1f}ms {(t_sim - t_gen) * 1e3:6.1f}ms  "
-              f"{diff:.1e}")
+        ratios.append(measure(name, m, run, dt))
+    # a vehicle on a structure: a smooth road through the 25 m bridge (the vehicle starts
+    # before it, as simulate places it), the bridge's modes in the loop all the way
+    m = load_vehicle(ON_STRUCTURE)
+    dt = min(4e-3, stable_step(m, 4e-3, 4e-3))
+
+    def run_on(m=m, dt=dt):
+        return simulate(m, "flat", SPEED, duration=DURATION, dt=dt, output_dt=4e-3,
+                        structure=STRUCTURE)
+
+    ratios.append(measure(f"{ON_STRUCTURE} on {STRUCTURE}", m, run_on, dt, structure=True))
     print(f"generic / specialised: {min(ratios):.2f} .. {max(ratios):.2f} "
           f"(target <= 1.25)")
+
+
+def measure(name: str, m, run, dt: float, structure: bool = False) -> float:
+    """Print one row (engine, specialised, ratio, ``simulate``, outside, max diff); returns
+    the ratio."""
+    run()
+    args, _kw = capture_engine_call(m, run)
+    vm, _ctl, rd, sd, ms, _xs, nstate, s_init, dt_, nsteps, rec, q0, qd0, out = args
+    mod = specialise(m, structure)
+    tail = (sd, ms) if structure else ()
+    sargs = (vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0)
+    out_s = fresh_outputs(out)
+    mod.integrate(*sargs, out_s, *tail)
+    t_gen = best(lambda: engine.integrate(*args[:-1], fresh_outputs(args[-1])))
+    t_spec = best(lambda: mod.integrate(*sargs, fresh_outputs(out), *tail))
+    t_sim = best(run)
+    out_g = fresh_outputs(out)
+    engine.integrate(*args[:-1], out_g)
+    diff = 0.0
+    pairs = [(out_g.q, out_s.q), (out_g.f, out_s.f)]
+    if structure:
+        pairs.append((out_g.eta, out_s.eta))
+    for a, b in pairs:
+        rng = np.ptp(b, axis=0)
+        rng[rng == 0] = 1.0
+        diff = max(diff, float(np.max(np.abs(a - b) / rng)))
+    print(f"{name:32s} {dt * 1e3:5.2g}ms {t_gen * 1e3:7.1f}ms {t_spec * 1e3:7.1f}ms "
+          f"{t_gen / t_spec:6.2f} {t_sim * 1e3:7.1f}ms {(t_sim - t_gen) * 1e3:6.1f}ms  "
+          f"{diff:.1e}", flush=True)
+    return t_gen / t_spec
 
 
 if __name__ == "__main__":

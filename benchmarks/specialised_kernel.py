@@ -31,8 +31,12 @@ def _lit(v: float) -> str:
     return repr(float(v))
 
 
-def source(model: VehicleModel) -> str:
-    """The generated module's source for ``model`` (see the module docstring)."""
+def source(model: VehicleModel, structure: bool = False) -> str:
+    """The generated module's source for ``model`` (see the module docstring); with
+    ``structure`` for runs on flexible structures: the road under each contact plus the
+    structure's deflection there (evaluated at every stage, as the engine does), the tyres'
+    generalised forces on the modes, and the modes by the engine's ETDRK4 (or RK4 for a full
+    damping block) in the same stages: the modes stay loops over data, as in the engine."""
     if model.x_static is None:
         model.equilibrium()
     assert model.x_static is not None
@@ -46,19 +50,40 @@ def source(model: VehicleModel) -> str:
     lines = ["import math", "import numpy as np", "from numba import njit",
              "from truckdyn.components.base import MAXSTATE",
              "from truckdyn.components.kernels import NO_NRT",
-             "from truckdyn.solve.engine import FASTMATH, _road"]
+             "from truckdyn.solve.engine import FASTMATH, _road",
+             "from truckdyn.structure.kernels import foundation_forces, shapes_at"]
     for e in model.elements:
         mod, fn = spec_of(e.component).kernel_path
         if (mod, fn) not in kernels:
             kernels[(mod, fn)] = f"_k{len(kernels)}"
             lines.append(f"from {mod} import {fn} as {kernels[(mod, fn)]}")
+    sargs = ", sd, eta, etad, phi, dphi, on, gen, etadd" if structure else ""
     body = ["", "", "@njit(fastmath=FASTMATH, **NO_NRT)",
-            "def rhs(q, qd, st, hk, par, rd, zr, zrd, qdd, dst, xe, fe, fresh):"]
-    # the road rows only when the half step is new, as the engine does on rigid road (stages
-    # 2 and 3 share theirs, stage 4 is the next step's stage 1)
-    body.append("    if fresh:")
-    for c in range(nc):
-        body.append(f"        zr[{c}], zrd[{c}] = _road({c}, hk, rd)")
+            f"def rhs(q, qd, st, hk, par, rd, zr, zrd, qdd, dst, xe, fe, fresh{sargs}):"]
+    if structure:
+        # the road and the structure under each contact at every stage (the deflection
+        # depends on the stage's modes), as the engine does
+        body.append("    nm = eta.shape[0]")
+        for c in range(nc):
+            body += [f"    z, zd = _road({c}, hk, rd)",
+                     f"    s = shapes_at(sd, rd.pos[0, hk] + rd.offs[{c}], rd.lat[{c}], "
+                     f"phi[{c}], dphi[{c}])",
+                     f"    on[{c}] = s",
+                     "    if s >= 0:",
+                     "        w = 0.0", "        wd = 0.0", "        wx = 0.0",
+                     "        for m in range(nm):",
+                     f"            w += phi[{c}, m] * eta[m]",
+                     f"            wd += phi[{c}, m] * etad[m]",
+                     f"            wx += dphi[{c}, m] * eta[m]",
+                     "        z += w", "        zd += wd + rd.spd[0, hk] * wx",
+                     f"    zr[{c}] = z", f"    zrd[{c}] = zd"]
+        body += ["    for m in range(nm):", "        gen[m] = 0.0"]
+    else:
+        # the road rows only when the half step is new, as the engine does on rigid road
+        # (stages 2 and 3 share theirs, stage 4 is the next step's stage 1)
+        body.append("    if fresh:")
+        for c in range(nc):
+            body.append(f"        zr[{c}], zrd[{c}] = _road({c}, hk, rd)")
     for j in range(n):
         body.append(f"    g{j} = 0.0")
     for i, e in enumerate(model.elements):
@@ -74,14 +99,27 @@ def source(model: VehicleModel) -> str:
         body.append(f"    xe[{i}] = x")
         body.append(f"    f = {k}(par, {i}, x, v, st, {int(soff[i])}, dst)")
         body.append(f"    fe[{i}] = f")
+        if structure and e.contact >= 0:
+            body += [f"    if on[{e.contact}] >= 0:", "        for m in range(nm):",
+                     f"            gen[m] += phi[{e.contact}, m] * f"]
         for j, c in terms:
             body.append(f"    g{j} -= {_lit(c)} * f")
     for i in range(n):
         terms = [f"{_lit(minv[i, j])} * g{j}" for j in range(n) if minv[i, j] != 0.0]
         body.append(f"    qdd[{i}] = {_lit(a0[i])} + " + (" + ".join(terms) or "0.0"))
+    if structure:
+        body += ["    for m in range(nm):", "        etadd[m] = gen[m]",
+                 "    foundation_forces(sd, eta, etadd)",
+                 "    for s in range(sd.x0.shape[0]):",
+                 "        if sd.full_damping[s] != 0:",
+                 "            for i in range(sd.m0[s], sd.m1[s]):",
+                 "                a = etadd[i] - sd.omega[i] * sd.omega[i] * eta[i]",
+                 "                for j in range(sd.m0[s], sd.m1[s]):",
+                 "                    a -= sd.damping[i, j] * etad[j]",
+                 "                etadd[i] = a"]
     integ = ["", "", "@njit(fastmath=FASTMATH)",
              "def integrate(par, rd, nstate, s_init, dt, nsteps, rec_every, q_init, qd_init,",
-             "              out):",
+             "              out" + (", sd, ms):" if structure else "):"),
              f"    n = {n}",
              f"    ne = {ne}",
              f"    nin = {nc}",
@@ -97,6 +135,18 @@ def source(model: VehicleModel) -> str:
              "    d4 = np.zeros(ns)", "    zr = np.empty(nin)", "    zrd = np.empty(nin)",
              "    xe = np.empty(ne)", "    fe = np.empty(ne)", "    h = dt", "    rec = 0",
              "    status = out.status", "    status[0] = 0",
+             "    nm = sd.omega.shape[0]" if structure else "",
+             "    eta = np.zeros(nm)" if structure else "",
+             "    etad = np.zeros(nm)" if structure else "",
+             "    et = np.zeros(nm)" if structure else "",
+             "    ev = np.zeros((4, nm))" if structure else "",
+             "    ea = np.zeros((4, nm))" if structure else "",
+             "    eta_a = np.zeros(nm)" if structure else "",
+             "    etad_a = np.zeros(nm)" if structure else "",
+             "    phi = np.zeros((nin, nm))" if structure else "",
+             "    dphi = np.zeros((nin, nm))" if structure else "",
+             "    on = np.zeros(nin, dtype=np.int64)" if structure else "",
+             "    gen = np.zeros(nm)" if structure else "",
              "    for step in range(nsteps + 1):",
              "        hk = 2 * step",
              "        rhs(q, qd, st, hk, par, rd, zr, zrd, a1, d1, xe, fe, step == 0)",
@@ -137,12 +187,73 @@ def source(model: VehicleModel) -> str:
              "        for j in range(nstate):",
              "            st[j] += h / 6.0 * (d1[j] + 2.0 * d2[j] + 2.0 * d3[j] + d4[j])",
              ""]
-    return "\n".join(lines + body + integ)
+    if structure:
+        integ = _with_modes(integ)
+    return "\n".join(lines + body + [ln for ln in integ if ln])
 
 
-def specialise(model: VehicleModel) -> Any:
-    """Compile the generated kernel of ``model``; returns the module (``integrate``)."""
-    src = source(model)
+def _modal_stage(k: int) -> list[str]:
+    """The structure modes' stage ``k`` (1-3) of the engine's ETDRK4 (RK4 for a mode of a
+    full damping block), before the right-hand side of that stage."""
+    c = "0.5 * h" if k < 3 else "h"
+    g, e0, e1 = ((f"ea[{k - 1}, m]", "eta[m]", "etad[m]") if k < 3
+                 else ("2.0 * ea[2, m] - ea[0, m]", "eta_a[m]", "etad_a[m]"))
+    out = ["        for m in range(nm):",
+           "            if ms.etd[m] != 0:",
+           f"                g = {g}", f"                e0 = {e0}", f"                e1 = {e1}",
+           "                et[m] = ms.E2[m, 0, 0] * e0 + ms.E2[m, 0, 1] * e1 + ms.q[m, 0] * g",
+           f"                ev[{k}, m] = ms.E2[m, 1, 0] * e0 + ms.E2[m, 1, 1] * e1 + "
+           "ms.q[m, 1] * g",
+           "            else:",
+           f"                et[m] = eta[m] + {c} * ev[{k - 1}, m]",
+           f"                ev[{k}, m] = etad[m] + {c} * ea[{k - 1}, m]"]
+    if k == 1:
+        out += ["            eta_a[m] = et[m]", "            etad_a[m] = ev[1, m]"]
+    return out
+
+
+_MODAL_UPDATE = [
+    "        for m in range(nm):",
+    "            if ms.etd[m] != 0:",
+    "                gab = 2.0 * (ea[1, m] + ea[2, m])",
+    "                e0 = eta[m]",
+    "                e1 = etad[m]",
+    "                eta[m] = (ms.E[m, 0, 0] * e0 + ms.E[m, 0, 1] * e1 + ms.f1[m, 0] * ea[0, m]",
+    "                          + ms.f2[m, 0] * gab + ms.f3[m, 0] * ea[3, m])",
+    "                etad[m] = (ms.E[m, 1, 0] * e0 + ms.E[m, 1, 1] * e1 + ms.f1[m, 1] * ea[0, m]",
+    "                           + ms.f2[m, 1] * gab + ms.f3[m, 1] * ea[3, m])",
+    "            else:",
+    "                eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])",
+    "                etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])"]
+
+
+def _with_modes(integ: list[str]) -> list[str]:
+    """The rigid-road step loop ``integ`` with the structure's modes added at every stage,
+    in the recording and at the step's end, as in the engine."""
+    out: list[str] = []
+    k = 0
+    for ln in integ:
+        if ln.strip().startswith("rhs("):
+            if k == 0:
+                out += ["        for m in range(nm):", "            ev[0, m] = etad[m]"]
+            else:
+                out += _modal_stage(k)
+            et, ev = ("eta", "etad") if k == 0 else ("et", f"ev[{k}]")
+            ln = ln.rstrip(")") + f", sd, {et}, {ev}, phi, dphi, on, gen, ea[{k}])"
+            k += 1
+        out.append(ln)
+        if ln.strip() == "out.r[rec, i] = zr[i]":
+            out += ["            for m in range(nm):", "                out.eta[rec, m] = eta[m]",
+                    "                out.etad[rec, m] = etad[m]"]
+    # the modes' update after the coordinates' (the last lines of the loop)
+    return out + _MODAL_UPDATE
+
+
+def specialise(model: VehicleModel, structure: bool = False) -> Any:
+    """Compile the generated kernel of ``model`` (``structure``: for runs on structures, its
+    ``integrate`` then takes the engine's ``sd`` and ``ms`` after ``out``); returns the
+    module (``integrate``)."""
+    src = source(model, structure)
     _COUNT[0] += 1
     d = Path(tempfile.mkdtemp(prefix="truckdyn-specialised-"))
     path = d / f"specialised_{_COUNT[0]}.py"

@@ -537,7 +537,9 @@ def _structure_vars(structures: Sequence[Any], eta: np.ndarray, dtype: str) -> d
         stations.append(st.stations)
         names += [st.description.name or f"structure{len(names)}"] * ns
     return {"station": np.concatenate(stations), "station_structure": names,
-            **{k: np.concatenate(v, axis=1).astype(dtype) for k, v in parts.items()}}
+            # one structure: its arrays as they are (fresh), not copied twice
+            **{k: (v[0] if len(v) == 1 else np.concatenate(v, axis=1)).astype(dtype, copy=False)
+               for k, v in parts.items()}}
 
 
 def quasi_static_midspans(structure: Any, model: VehicleModel, position: np.ndarray,
