@@ -135,18 +135,7 @@ def source(model: VehicleModel, structure: bool = False) -> str:
              "    d4 = np.zeros(ns)", "    zr = np.empty(nin)", "    zrd = np.empty(nin)",
              "    xe = np.empty(ne)", "    fe = np.empty(ne)", "    h = dt", "    rec = 0",
              "    status = out.status", "    status[0] = 0",
-             "    nm = sd.omega.shape[0]" if structure else "",
-             "    eta = np.zeros(nm)" if structure else "",
-             "    etad = np.zeros(nm)" if structure else "",
-             "    et = np.zeros(nm)" if structure else "",
-             "    ev = np.zeros((4, nm))" if structure else "",
-             "    ea = np.zeros((4, nm))" if structure else "",
-             "    eta_a = np.zeros(nm)" if structure else "",
-             "    etad_a = np.zeros(nm)" if structure else "",
-             "    phi = np.zeros((nin, nm))" if structure else "",
-             "    dphi = np.zeros((nin, nm))" if structure else "",
-             "    on = np.zeros(nin, dtype=np.int64)" if structure else "",
-             "    gen = np.zeros(nm)" if structure else "",
+             *(_MODAL_WORK if structure else []),
              "    for step in range(nsteps + 1):",
              "        hk = 2 * step",
              "        rhs(q, qd, st, hk, par, rd, zr, zrd, a1, d1, xe, fe, step == 0)",
@@ -190,6 +179,15 @@ def source(model: VehicleModel, structure: bool = False) -> str:
     if structure:
         integ = _with_modes(integ)
     return "\n".join(lines + body + [ln for ln in integ if ln])
+
+
+#: the work arrays of the structure's modes (the engine's ``Work`` rows of the same names)
+_MODAL_WORK = ["    nm = sd.omega.shape[0]",
+               *(f"    {v} = np.zeros(nm)" for v in ("eta", "etad", "et", "eta_a", "etad_a",
+                                                    "gen")),
+               "    ev = np.zeros((4, nm))", "    ea = np.zeros((4, nm))",
+               "    phi = np.zeros((nin, nm))", "    dphi = np.zeros((nin, nm))",
+               "    on = np.zeros(nin, dtype=np.int64)"]
 
 
 def _modal_stage(k: int) -> list[str]:
