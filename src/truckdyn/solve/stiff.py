@@ -76,6 +76,18 @@ def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     (``w v = I``) of the Jacobian of the rest, over the model's vector ``(q, q', s)`` with
     zeros at the relaxing states. Cached on the model for its current parameters.
     """
+    return _linearisation(model)[:4]
+
+
+def static_state_slopes(model: Any) -> np.ndarray:
+    """``d s_j' / d s_j`` of every element state of ``model`` at static equilibrium, 1/s (the
+    Jacobian's diagonal that :func:`fast_block` classifies the states by; cached with it)."""
+    return _linearisation(model)[4]
+
+
+def _linearisation(model: Any) -> tuple[np.ndarray, ...]:
+    """:func:`fast_block`'s four arrays and the states' diagonal slopes, computed once per
+    parameter set of ``model`` (kept on the model)."""
     if model.x_static is None:
         model.equilibrium()
     key = _key(model)
@@ -104,14 +116,7 @@ def fast_block(model: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
         w[:, idx] = wl / norm[:, None]
         cache.clear()
         cache[key] = (diag, lam, v, w, np.diag(jac)[2 * n:].copy())
-    return cache[key][:4]
-
-
-def static_state_slopes(model: Any) -> np.ndarray:
-    """``d s_j' / d s_j`` of every element state of ``model`` at static equilibrium, 1/s (the
-    Jacobian's diagonal that :func:`fast_block` classifies the states by; cached with it)."""
-    fast_block(model)
-    return next(iter(model.__dict__["_fast_block_cache"].values()))[4]
+    return cache[key]
 
 
 def relaxing_elements(model: Any) -> set[str]:
