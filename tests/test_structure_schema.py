@@ -193,3 +193,49 @@ def test_too_many_modes_for_the_mesh_and_no_mode_below_the_cutoff():
     with pytest.raises(InputError, match=r"structure.max_frequency: no mode below 1 Hz \(the "
                                          r"lowest is 4.09"):
         load_structure({**BRIDGE, "max_frequency": "1 Hz"})
+
+
+def test_shared_structure_is_built_once_per_content(tmp_path):
+    """A named or filed structure is solved once per validated content: the same description
+    (by name, by path, by dict) is the same model; a changed file is a new one, whose modes
+    are those :func:`load_structure` solves for it."""
+    import numpy as np
+
+    from truckdyn.structure import SHARED_CACHE, shared_structure
+
+    path = tmp_path / "bridge.toml"
+    path.write_text(CONTRACT)
+    a = shared_structure(path)
+    assert shared_structure(path) is a
+    assert shared_structure(tomllib.loads(CONTRACT)) is a  # the same content from a dict
+    np.testing.assert_array_equal(a.omega, load_structure(path).omega)
+    path.write_text(CONTRACT.replace('length = "25 m"', 'length = "30 m"')
+                    .replace('"25 m"]', '"30 m"]'))
+    b = shared_structure(path)
+    assert b is not a
+    assert b.length == 30.0
+    np.testing.assert_array_equal(b.omega, load_structure(path).omega)
+    # bounded: after SHARED_CACHE other descriptions the first is built again
+    for i in range(SHARED_CACHE):
+        shared_structure({"structure": {**BRIDGE, "length": f"{20 + i} m",
+                                        "supports": ["0 m", f"{20 + i} m"], "modes": 2}})
+    assert shared_structure(path) is not b
+
+
+def test_a_run_on_a_named_structure_equals_one_on_its_own_model():
+    """simulate's shared structure gives the run a structure built from scratch gives."""
+    import numpy as np
+
+    from truckdyn.solve.simulate import crossing, simulate
+    from truckdyn.vehicle import load_vehicle
+
+    model = load_vehicle("quarter-truck")
+    own = load_structure("bridge-25m")
+    start, dist = crossing(model, [own])
+    kw = {"distance": dist, "start": start, "dt": "2 ms"}
+    ref = simulate(model, None, "60 km/h", structure=own, **kw)
+    for _ in range(2):  # the second run takes the shared model
+        ds = simulate(model, None, "60 km/h", structure="bridge-25m", **kw)
+        np.testing.assert_array_equal(ds["structure_displacement"].values,
+                                      ref["structure_displacement"].values)
+        np.testing.assert_array_equal(ds["tire_force"].values, ref["tire_force"].values)

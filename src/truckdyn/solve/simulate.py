@@ -138,11 +138,11 @@ def _structures(structure: Any) -> list[Any]:
     items = structure if isinstance(structure, list | tuple) else [structure]
     if not items:
         return []  # before the import: a run without structures needs no structure schema
-    from truckdyn.structure import StructureModel, load_structure
+    from truckdyn.structure import StructureModel, shared_structure
 
     out = []
-    for it in items:
-        out.append(it if isinstance(it, StructureModel) else load_structure(it))
+    for it in items:  # a file or name: its modes solved once per content (read-only here)
+        out.append(it if isinstance(it, StructureModel) else shared_structure(it))
     return out
 
 
@@ -235,7 +235,9 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     structure : flexible structures on the road (a :class:`truckdyn.structure.StructureModel`,
         a ``[structure]`` TOML file or a shipped example name, or a list of them); ``profile``
         may then be ``None`` or ``"flat"`` for a smooth road. The structures' deflections are
-        in the dataset (``structure_displacement`` ...).
+        in the dataset (``structure_displacement`` ...). A file or name is read and validated
+        on every call, but its modes are solved once per content
+        (:func:`truckdyn.structure.shared_structure`).
     start : road position (m) of the vehicle's first axle at ``t = 0``; default: the rearmost
         tyre on the profile's start, or with structures far enough before them for the fade-in.
     lateral : the vehicle's lateral position (m, left positive) on the road.

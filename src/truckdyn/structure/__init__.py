@@ -9,6 +9,8 @@ recovery matrices and, through ``kernel_data()``, the plain arrays of
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -49,6 +51,40 @@ def load_structure(source: str | Path | Mapping[str, Any] | StructureDescription
     return build_structure(load_description(source))
 
 
+#: how many built structures :func:`shared_structure` keeps (the least recently used goes)
+SHARED_CACHE = 8
+_SHARED: OrderedDict[str, StructureModel] = OrderedDict()
+_SHARED_LOCK = threading.Lock()
+
+
+def shared_structure(source: str | Path | Mapping[str, Any] | StructureDescription
+                     ) -> StructureModel:
+    """:func:`load_structure`, built once per description: the model of a description whose
+    validated content (every key, after defaults) equals one built before is that same object.
+
+    For runs that name a structure (a shipped example or a file) again and again, as
+    :func:`truckdyn.solve.simulate.simulate` does: the file is read and validated on every
+    call (a changed file is a new description), but the modes are solved once. The returned
+    model is shared: treat it as read-only (:func:`load_structure` gives a model of one's own).
+    """
+    from truckdyn.structure.schema import StructureDescription, load_description
+
+    desc = source if isinstance(source, StructureDescription) else load_description(source)
+    key = desc.model_dump_json()
+    with _SHARED_LOCK:
+        got = _SHARED.get(key)
+        if got is not None:
+            _SHARED.move_to_end(key)
+            return got
+    got = build_structure(desc)  # outside the lock: a second thread may build it too
+    with _SHARED_LOCK:
+        _SHARED[key] = got
+        _SHARED.move_to_end(key)
+        while len(_SHARED) > SHARED_CACHE:
+            _SHARED.popitem(last=False)
+    return got
+
+
 def pack_structures(models: Sequence[StructureModel]) -> StructureData:
     """Every structure of a run as one :class:`StructureData` (raises when they overlap)."""
     from truckdyn.structure.data import pack_parts
@@ -61,6 +97,6 @@ def pack_structures(models: Sequence[StructureModel]) -> StructureData:
 __all__ = ["BeamModel", "PlateModel", "Recovery", "StructureData", "StructureDescription",
            "StructureModel", "build_structure", "check_modes_for_step", "check_overlaps",
            "empty_structure_data", "load_description", "load_structure", "max_stable_step",
-           "pack_structures"]
+           "pack_structures", "shared_structure"]
 
 __getattr__, __dir__ = lazy_names("truckdyn.structure", globals(), _MODULES, __all__)
