@@ -71,7 +71,7 @@ def source(model: VehicleModel, structure: bool = False) -> str:
                      f"    on[{c}] = s",
                      "    if s >= 0:",
                      "        w = 0.0", "        wd = 0.0", "        wx = 0.0",
-                     "        for m in range(nm):",
+                     "        for m in range(sd.m0[s], sd.m1[s]):",
                      f"            w += phi[{c}, m] * eta[m]",
                      f"            wd += phi[{c}, m] * etad[m]",
                      f"            wx += dphi[{c}, m] * eta[m]",
@@ -100,7 +100,8 @@ def source(model: VehicleModel, structure: bool = False) -> str:
         body.append(f"    f = {k}(par, {i}, x, v, st, {int(soff[i])}, dst)")
         body.append(f"    fe[{i}] = f")
         if structure and e.contact >= 0:
-            body += [f"    if on[{e.contact}] >= 0:", "        for m in range(nm):",
+            body += [f"    so = on[{e.contact}]", "    if so >= 0:",
+                     "        for m in range(sd.m0[so], sd.m1[so]):",
                      f"            gen[m] += phi[{e.contact}, m] * f"]
         for j, c in terms:
             body.append(f"    g{j} -= {_lit(c)} * f")

@@ -177,6 +177,37 @@ def test_two_vehicles_far_apart_load_the_bridge_as_two_runs(tmp_path: Path) -> N
     assert both[1]["tire_force"].shape == both[0]["tire_force"].shape
 
 
+def test_two_bridges_in_one_run_are_each_its_own(tmp_path: Path) -> None:
+    """A vehicle over two bridges 60 m apart, both in one run, against runs over each alone.
+
+    The modes of each bridge are loaded only by the tyres on it (the engine sums a contact
+    over the modes of the structure under it): the first bridge's whole history, and the
+    vehicle's until its tyre reaches the second, are those of the run over the first alone;
+    the second bridge stays at rest until then, and then moves as in a run over it alone
+    started with the vehicle state of that moment (compared here by its peak, which the
+    vehicle's oscillation from the first bridge changes by little)."""
+    veh = sprung_mass(tmp_path, c=2e4)
+    a = bridge(damping=0.02)
+    b = bridge(damping=0.02, max_frequency=60.0, start=L + 60.0)
+    assert a.n_modes != b.n_modes  # the modes of the two are told apart by their ranges
+    v = 20.0
+    kw = {"dt": 1e-3, "output_dt": 2e-3, "start": -8.0, "duration": (2 * L + 68.0) / v}
+    both = simulate(veh, "flat", v, structure=[a, b], **kw)
+    only_a = simulate(veh, "flat", v, structure=a, **kw)
+    only_b = simulate(veh, "flat", v, structure=b, **kw)
+    ns = a.stations.size
+    wa = both["structure_displacement"].values[:, :ns]
+    wb = both["structure_displacement"].values[:, ns:]
+    np.testing.assert_array_equal(wa, only_a["structure_displacement"].values)
+    arrive = int((L + 60.0 + 8.0) / v / 2e-3)  # the tyre reaches the second bridge
+    assert not np.any(wb[:arrive - 1])
+    np.testing.assert_array_equal(both["tire_force"].values[:arrive],
+                                  only_a["tire_force"].values[:arrive])
+    peak = np.abs(only_b["structure_displacement"].values).max()
+    assert abs(np.abs(wb).max() - peak) < 0.1 * peak
+    assert np.abs(wa).max() > 0.5 * peak  # both bridges were really loaded
+
+
 def test_artic_crosses_the_bridge(tmp_path: Path) -> None:
     artic = load_vehicle("five-axle-artic-planar")
     br = load_structure("bridge-25m")

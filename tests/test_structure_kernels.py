@@ -105,10 +105,17 @@ def test_shapes_and_slopes_match_python(models, sd):
     scale = max(np.abs(m.recovery["displacement"].matrix).max() for m in models)
     for x in xs:
         for y in (0.0, 1.2, -1.9, 2.4):
+            phi[:] = np.nan  # the entries of other structures' modes stay as they were
+            dphi[:] = np.nan
             s = _shapes(sd, x, y, phi, dphi)
             p_ref, d_ref = _python_shapes(models, sd, x, y)
-            np.testing.assert_allclose(phi, p_ref, rtol=1e-10, atol=1e-13 * scale)
-            np.testing.assert_allclose(dphi, d_ref, rtol=1e-9, atol=1e-12 * scale)
+            mine = np.zeros(sd.n_modes, dtype=bool)
+            if s >= 0:
+                mine[sd.m0[s]:sd.m1[s]] = True
+            assert np.all(np.isnan(phi[~mine])) and np.all(np.isnan(dphi[~mine]))
+            assert not np.any(p_ref[~mine]) and not np.any(d_ref[~mine])  # zero there
+            np.testing.assert_allclose(phi[mine], p_ref[mine], rtol=1e-10, atol=1e-13 * scale)
+            np.testing.assert_allclose(dphi[mine], d_ref[mine], rtol=1e-9, atol=1e-12 * scale)
             assert (s >= 0) == bool(np.any(p_ref) or np.any(d_ref) or
                                     any(m.start <= x <= m.end for m in models[:3]))
 
@@ -118,7 +125,7 @@ def test_rigid_road_outside(sd):
     dphi = np.ones(sd.n_modes)
     for x, y in ((5.0, 0.0), (36.0, 0.0), (103.0, 0.0), (107.0, 2.4), (200.0, 0.0)):
         assert _shapes(sd, x, y, phi, dphi) == -1
-        assert not np.any(phi) and not np.any(dphi)
+        assert np.all(phi == 1.0) and np.all(dphi == 1.0)  # no structure's modes: untouched
         gen = np.zeros(sd.n_modes)
         assert _force(sd, x, y, -1e5, gen) == -1 and not np.any(gen)
         assert _deflection(sd, x, y, 20.0, np.ones(sd.n_modes), np.ones(sd.n_modes)) == (0, 0)

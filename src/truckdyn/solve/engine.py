@@ -211,7 +211,10 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
                 w = 0.0
                 wd = 0.0
                 wx = 0.0
-                for m in range(nm):
+                # the modes of the structure under the contact only (the others' shapes are
+                # zero there): the cost is the nonzeros, not contacts x all modes
+                for mm in range(sd.m0[s], sd.m1[s]):
+                    m = np.uint64(mm)  # unsigned: no negative-index wrap-around code
                     w += phi[i, m] * eta[m]
                     wd += phi[i, m] * etad[m]
                     wx += dphi[i, m] * eta[m]
@@ -244,7 +247,9 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         fe[e] = f
         r = vm.rin[e]
         if nm > 0 and r >= 0 and on[r] >= 0:
-            for m in range(nm):
+            so = on[r]
+            for mm in range(sd.m0[so], sd.m1[so]):
+                m = np.uint64(mm)
                 gen[m] += phi[r, m] * f
     # the accelerations row by row, each summed in a register: a scatter into qdd from every
     # element chained a store and a load of the same coordinate through memory per term

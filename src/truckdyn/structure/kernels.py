@@ -61,14 +61,14 @@ def _beam_xi(sd, s: int, x: float) -> tuple[int, float, float]:
 
 @njit(cache=True, inline="always")
 def shapes_at(sd, x: float, y: float, phi: np.ndarray, dphi: np.ndarray) -> int:
-    """Write ``phi_i(x, y)`` (kg^-1/2) and ``d phi_i / dx`` (kg^-1/2 / m) of all modes.
+    """Write ``phi_i(x, y)`` (kg^-1/2) and ``d phi_i / dx`` (kg^-1/2 / m) of the modes of the
+    structure under ``(x, y)``, and return its index ``s`` (-1 on rigid road).
 
-    ``phi`` and ``dphi`` have length ``nm``; entries of other structures (and all of them on
-    rigid road) are set to zero. Returns the structure index (-1 on rigid road).
+    ``phi`` and ``dphi`` have length ``nm``; only the entries ``sd.m0[s] .. sd.m1[s] - 1`` (the
+    modes of structure ``s``) are written, the others are left as they are: every other mode's
+    shape is zero there, and a caller sums over that range alone, so that the cost per contact
+    is the modes under it, not all the run's modes.
     """
-    for i in range(phi.shape[0]):
-        phi[i] = 0.0
-        dphi[i] = 0.0
     s = structure_at(sd, x, y)
     if s < 0:
         return s
