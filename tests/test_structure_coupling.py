@@ -199,6 +199,10 @@ def test_two_bridges_in_one_run_are_each_its_own(tmp_path: Path) -> None:
     wa = both["structure_displacement"].values[:, :ns]
     wb = both["structure_displacement"].values[:, ns:]
     np.testing.assert_array_equal(wa, only_a["structure_displacement"].values)
+    # its bending moments too, in its columns (these beams have no strain output)
+    assert "structure_strain" not in both
+    np.testing.assert_array_equal(both["structure_bending_moment"].values[:, :ns],
+                                  only_a["structure_bending_moment"].values)
     arrive = int((L + 60.0 + 8.0) / v / 2e-3)  # the tyre reaches the second bridge
     assert not np.any(wb[:arrive - 1])
     np.testing.assert_array_equal(both["tire_force"].values[:arrive],
@@ -282,3 +286,28 @@ def test_etd_integrates_a_forced_oscillator_exactly_in_its_linear_part() -> None
     part = (g0 + g1 * t) / w**2 - 2 * zeta * g1 / w**3
     assert u[0] == pytest.approx(part, rel=1e-9)
     assert u[1] == pytest.approx(g1 / w**2, rel=1e-6)
+
+
+def test_a_beam_and_a_plate_give_each_its_own_outputs(tmp_path: Path) -> None:
+    """The station outputs of a run over a slab and then a bridge: the slab's columns are
+    those of a run over it alone, the whole run (the vehicle meets it first, and it decays
+    freely after); the strain, which only the slab has, is NaN in the bridge's columns."""
+    veh = sprung_mass(tmp_path, c=2e4)
+    a = bridge(damping=0.02)
+    plate = load_structure({"structure": {
+        "type": "plate", "start": "-30 m", "length": "5 m", "width": "3.75 m",
+        "layers": [{"thickness": "0.25 m", "E": "3e10 Pa", "nu": 0.15,
+                    "density": "2400 kg/m^3"}],
+        "max_frequency": "200 Hz", "damping_ratio": 0.02,
+        "foundation": {"type": "kelvin", "k": "5e7 N/m^3", "c": "1e5 N s/m^3"}}})
+    v = 20.0
+    kw = {"dt": 1e-3, "output_dt": 2e-3, "start": -40.0, "duration": (L + 45.0) / v}
+    both = simulate(veh, "flat", v, structure=[plate, a], **kw)
+    only_p = simulate(veh, "flat", v, structure=plate, **kw)
+    npl = plate.stations.size
+    strain = both["structure_strain"].values
+    assert np.all(np.isnan(strain[:, npl:])) and np.all(np.isfinite(strain[:, :npl]))
+    np.testing.assert_array_equal(strain[:, :npl], only_p["structure_strain"].values)
+    np.testing.assert_array_equal(both["structure_displacement"].values[:, :npl],
+                                  only_p["structure_displacement"].values)
+    assert np.abs(strain[:, :npl]).max() > 0.0

@@ -525,23 +525,26 @@ def _structure_vars(structures: Sequence[Any], eta: np.ndarray, dtype: str) -> d
     if not structures:
         return {}
     eta = np.asarray(eta, dtype=float)
-    parts: dict[str, list[np.ndarray]] = {}
+    keys = ("displacement", "bending_moment", "strain")
+    total = sum(st.stations.size for st in structures)
+    # every structure's outputs written into its columns of one array per output (no copies
+    # to concatenate); NaN where a structure has no such output (a beam without strain depth)
+    full = {k: np.empty((eta.shape[0], total)) for k in keys}
     stations, names = [], []
-    m0 = 0
+    m0 = c0 = 0
     for st in structures:
-        e = eta[:, m0:m0 + st.n_modes]
-        m0 += st.n_modes
-        rec = st.recover(e)
         ns = st.stations.size
-        for key in ("displacement", "bending_moment", "strain"):
-            parts.setdefault(key, []).append(rec[key] if key in rec else
-                                             np.full((eta.shape[0], ns), np.nan))
+        cols = {k: v[:, c0:c0 + ns] for k, v in full.items()}
+        st.recover(eta[:, m0:m0 + st.n_modes], out=cols)
+        for k in keys:
+            if k not in st.recovery:
+                cols[k][...] = np.nan
+        m0 += st.n_modes
+        c0 += ns
         stations.append(st.stations)
         names += [st.description.name or f"structure{len(names)}"] * ns
     return {"station": np.concatenate(stations), "station_structure": names,
-            # one structure: its arrays as they are (fresh), not copied twice
-            **{k: (v[0] if len(v) == 1 else np.concatenate(v, axis=1)).astype(dtype, copy=False)
-               for k, v in parts.items()}}
+            **{k: v.astype(dtype, copy=False) for k, v in full.items()}}
 
 
 def quasi_static_midspans(structure: Any, model: VehicleModel, position: np.ndarray,

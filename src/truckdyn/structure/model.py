@@ -158,10 +158,20 @@ class StructureModel:
         """Deflection (m, upward positive) at local ``x``: ``shapes(x) @ eta``."""
         return self.shapes(x, y) @ np.asarray(eta, dtype=float).T
 
-    def recover(self, eta: np.ndarray) -> dict[str, np.ndarray]:
-        """Every output at the stations for modal coordinates ``eta`` (time x modes)."""
+    def recover(self, eta: np.ndarray, out: dict[str, np.ndarray] | None = None
+                ) -> dict[str, np.ndarray]:
+        """Every output at the stations for modal coordinates ``eta`` (time x modes).
+
+        With ``out`` (arrays of shape time x stations, float64, by output name), the outputs
+        named there are written into them (views of larger arrays allowed) and ``out`` is
+        returned; the others are left out."""
         e = np.atleast_2d(np.asarray(eta, dtype=float))
-        return {name: e @ r.matrix.T for name, r in self.recovery.items()}
+        if out is None:
+            return {name: e @ r.matrix.T for name, r in self.recovery.items()}
+        for name, r in self.recovery.items():
+            if name in out:
+                np.matmul(e, r.matrix.T, out=out[name])
+        return out
 
     def kernel_data(self) -> StructureData:
         """This structure alone as :class:`~truckdyn.structure.data.StructureData`."""
