@@ -282,14 +282,29 @@ def test_stacked_vehicles_equal_separate_runs(road: object) -> None:
                                    atol=1e-6)
 
 
-def test_auto_step_goes_to_8_ms(road: object) -> None:
-    m = load_vehicle("two-axle-planar")
+def test_auto_step_follows_the_record(road: object) -> None:
+    """``dt = "auto"`` with the exponential scheme goes to 8 ms when the record asked for is
+    8 ms; without one it stays at 4 ms, the record the ride metrics need (at 8 ms they are
+    NaN), as RK4's auto does."""
+    from truckdyn.solve.auto_step import auto_dt_max
+    from truckdyn.solve.summary import run_metrics
+
+    m = load_vehicle("two-axle-planar-seat")
     # RK4 is held below 8 ms by the dampers' series springs (tau 2.13 ms: dt <= 5.6 ms, so 4 ms
     # divides the 8 ms record); the exponential scheme takes them exactly
     assert stable_step(m, 8e-3, 8e-3) == pytest.approx(4e-3)
     assert stable_step(m, 8e-3, 8e-3, "exponential") == pytest.approx(8e-3)
-    ds = simulate(m, road, SPEED, duration=2.0, dt="auto", scheme="exponential")
+    assert auto_dt_max("rk4", 8e-3) == auto_dt_max("rk4") == 4e-3
+    assert auto_dt_max("exponential") == 4e-3
+    assert auto_dt_max("exponential", 8e-3) == auto_dt_max("exponential", 0.1) == 8e-3
+    assert auto_dt_max("exponential", 2e-3) == 4e-3  # auto_step then divides the record
+    ds = simulate(m, road, SPEED, duration=4.0, dt="auto", scheme="exponential")
+    assert ds.attrs["dt_s"] == pytest.approx(4e-3)
+    assert np.isfinite(run_metrics(ds)["ride"]["seat"]["aw_m_s2"])
+    ds = simulate(m, road, SPEED, duration=4.0, dt="auto", scheme="exponential",
+                  output_dt="8 ms")
     assert ds.attrs["dt_s"] == pytest.approx(8e-3)
+    assert np.isnan(run_metrics(ds)["ride"]["seat"]["aw_m_s2"])
 
 
 def test_cli_scheme_option(capsys: pytest.CaptureFixture[str]) -> None:
@@ -302,6 +317,11 @@ def test_cli_scheme_option(capsys: pytest.CaptureFixture[str]) -> None:
     assert rc == 0, err
     res = json.loads(out)
     assert res["scheme"] == "exponential" and res["dt_s"] == pytest.approx(8e-3)
+    for extra, dt in (([], 4e-3), (["--output-dt", "8ms"], 8e-3)):  # auto follows the record
+        rc, out, err = run(capsys, "simulate", "two-axle-planar", "--duration", "2s", "--dt",
+                           "auto", "--scheme", "exponential", "--json", *extra)
+        assert rc == 0, err
+        assert json.loads(out)["dt_s"] == pytest.approx(dt)
     rc, out, err = run(capsys, "simulate", "two-axle-planar", "--duration", "2s", "--dt", "8ms")
     assert rc == 2 and "rear.damper0" in err and "Traceback" not in err
     rc, out, err = run(capsys, "simulate", "two-axle-planar", "--scheme", "<b>x</b>")

@@ -423,3 +423,14 @@ def test_study_with_the_exponential_scheme(tmp_path: Path) -> None:
     for k, v in flatten_metrics(ds, spec.metrics).items():
         assert df.loc[sc["id"], k] == pytest.approx(v, rel=1e-9), k
     assert df.loc[sc["id"], "dt_s"] == 8e-3
+    # dt = "auto": the step follows the record, 4 ms by default (ride metrics allowed), up
+    # to 8 ms with an 8 ms study.output_dt (ride metrics then refused)
+    auto = EXPONENTIAL.replace('dt = "8 ms"', 'dt = "auto"')
+    assert load_study(write(tmp_path, auto, "auto.toml")).dt == 4e-3
+    ride = auto.replace('metrics = ["body.*", "axles.*.dlc"]', 'metrics = ["ride.cg.aw_m_s2"]')
+    load_study(write(tmp_path, ride, "ride.toml"))
+    eight = auto.replace('dt = "auto"', 'dt = "auto"\noutput_dt = "8 ms"')
+    assert load_study(write(tmp_path, eight, "eight.toml")).dt == 8e-3
+    with pytest.raises(InputError, match=r"ride metrics need a finer study\.output_dt"):
+        load_study(write(tmp_path, ride.replace('dt = "auto"',
+                                                'dt = "auto"\noutput_dt = "8 ms"'), "ride8.toml"))

@@ -73,7 +73,8 @@ def simulate_cmd(
                                help="Integrator: 'rk4' (classical Runge-Kutta) or "
                                     "'exponential' (ETDRK4, the fast modes and relaxing "
                                     "element states exact: stable at 8 ms; with --dt auto, "
-                                    "steps up to 8 ms)."),
+                                    "steps up to --output-dt, at most 8 ms: 4 ms by "
+                                    "default, the record the ride metrics need)."),
     float32: bool = typer.Option(False, "--float32",
                                  help="Record the histories in single precision (half the "
                                       "memory; the integration stays in double)."),
@@ -167,10 +168,9 @@ def simulate_cmd(
     extra["as_record"] = out is None
     extra["scheme"] = scheme
     if auto:
-        from truckdyn.solve.auto_step import EXP_DT_MAX
+        from truckdyn.solve.auto_step import auto_dt_max
 
-        if scheme == "exponential":
-            extra["dt_max"] = EXP_DT_MAX
+        extra["dt_max"] = auto_dt_max(scheme, out_dt)
         ds = simulate_auto(model, prof, speed_arg, output_dt=out_dt, duration=dur,
                            distance=dist, seed=seed, output_dtype=dtype,
                            on_retry=lambda msg: print(f"--dt auto: {msg}", file=sys.stderr),

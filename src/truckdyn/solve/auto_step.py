@@ -21,7 +21,8 @@ from truckdyn.solve.run_args import DEFAULT_OUTPUT_DT, check_output_dt, check_st
 
 #: largest step of ``auto`` (s)
 DT_MAX = 4e-3
-#: largest step of ``auto`` with the exponential scheme (s)
+#: largest step of ``auto`` with the exponential scheme (s), taken when the recording interval
+#: asked for allows it (:func:`auto_dt_max`)
 EXP_DT_MAX = 8e-3
 #: how often a diverged run is retried with half the step
 MAX_HALVINGS = 3
@@ -30,6 +31,24 @@ MAX_HALVINGS = 3
 def is_auto(dt: Any) -> bool:
     """Whether a ``dt`` argument or option asks for the automatic step."""
     return isinstance(dt, str) and dt.strip().lower() == "auto"
+
+
+def auto_dt_max(scheme: str = "rk4", output_dt: float | None = None) -> float:
+    """The largest step ``dt = "auto"`` may take (s): the one definition for ``simulate``, the
+    command line and studies.
+
+    RK4: :data:`DT_MAX` (4 ms). The exponential scheme is stable at 8 ms, but the record cannot
+    be finer than the step, and the default outputs need a 4 ms record (the ISO 2631-1 ride
+    metrics: the Wk band up to 80 Hz needs at least 160 Hz). So the step follows the outputs:
+    the recording interval asked for (``output_dt``), between 4 ms and :data:`EXP_DT_MAX`;
+    without one, 4 ms. At 4 ms the exponential scheme costs 1.0-1.5x what it costs at 8 ms for
+    the built-in trucks, and its element forces are 2-4x closer to a fine reference
+    (``BENCHMARKS.md``).
+    """
+    if scheme == "rk4":
+        return DT_MAX
+    out = DEFAULT_OUTPUT_DT if output_dt is None else float(output_dt)
+    return min(EXP_DT_MAX, max(DT_MAX, out))
 
 
 def auto_step(model: Any, dt_max: float = DT_MAX, output_dt: float | None = None,
@@ -91,4 +110,5 @@ def simulate_auto(model: Any, profile: Any, speed: Any, *, dt_max: float = DT_MA
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-__all__ = ["DT_MAX", "EXP_DT_MAX", "MAX_HALVINGS", "auto_step", "is_auto", "simulate_auto"]
+__all__ = ["DT_MAX", "EXP_DT_MAX", "MAX_HALVINGS", "auto_dt_max", "auto_step", "is_auto",
+           "simulate_auto"]

@@ -248,13 +248,15 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
         exact linear part (:mod:`truckdyn.solve.stiff`), stable at steps that RK4 refuses
         (8 ms and more for the built-in trucks; accuracy in ``BENCHMARKS.md``).
 
-    dt : also ``"auto"``: the largest stable step up to 4 ms (8 ms with the exponential
-        scheme; vehicle and structures), halved and retried when the run diverges
+    dt : also ``"auto"``: the largest stable step (vehicle and structures) up to 4 ms, or with
+        the exponential scheme up to the ``output_dt`` asked for (at most 8 ms; without one
+        4 ms, the record the ride metrics need: :func:`truckdyn.solve.auto_step.auto_dt_max`),
+        halved and retried when the run diverges
         (:func:`truckdyn.solve.auto_step.simulate_auto`).
 
     Returns an :class:`xarray.Dataset` over ``time`` (see ``docs/user-guide.md`` for variables).
     """
-    from truckdyn.solve.auto_step import DT_MAX, EXP_DT_MAX, is_auto, simulate_auto
+    from truckdyn.solve.auto_step import auto_dt_max, is_auto, simulate_auto
     from truckdyn.solve.run_args import normalize_run_args
     from truckdyn.solve.stiff import check_scheme
     from truckdyn.units import to_si
@@ -262,7 +264,8 @@ def simulate(model: VehicleModel, profile: Any, speed: float | tuple[np.ndarray,
     scheme = check_scheme(scheme)
     structures = _structures(structure)
     if is_auto(dt):
-        dt_max = DT_MAX if scheme == "rk4" else EXP_DT_MAX
+        dt_max = auto_dt_max(scheme, None if output_dt is None else
+                             to_si(output_dt, "s", "output_dt", positive=True))
         if structures:
             dt_max = min(dt_max, 0.95 * _structure_step(structures, [model]))
         return simulate_auto(model, profile, speed, dt_max=dt_max, output_dt=output_dt,

@@ -68,10 +68,6 @@ from truckdyn.units import to_si
 
 #: version of the scenario-id and store layout; part of every study fingerprint
 FORMAT = 1
-#: largest step of ``study.dt = "auto"`` (s), as ``truckdyn simulate --dt auto``
-AUTO_DT_MAX = 4e-3
-#: the same with ``study.scheme = "exponential"``
-AUTO_DT_MAX_EXP = 8e-3
 #: inputs that are not vehicle parameters
 SPECIAL = ("vehicle", "speed", "road_class")
 ROAD_CLASSES = "ABCDEFGH"
@@ -510,10 +506,14 @@ def parse_study(data: dict[str, Any], label: str = "study", study_dir: Path | No
     scheme = check_scheme(st.get("scheme", "rk4"), f"{label}: study.scheme")
     raw_dt = st.get("dt", "4 ms")
     dt_auto = isinstance(raw_dt, str) and raw_dt.strip().lower() == "auto"
-    dt = ((AUTO_DT_MAX if scheme == "rk4" else AUTO_DT_MAX_EXP) if dt_auto
-          else _quantity(raw_dt, "s", f"{label}: study.dt"))
     output_dt = _quantity(st["output_dt"], "s", f"{label}: study.output_dt") \
         if "output_dt" in st else None
+    if dt_auto:  # the largest step auto may take, as `truckdyn simulate --dt auto`
+        from truckdyn.solve.auto_step import auto_dt_max
+
+        dt = auto_dt_max(scheme, output_dt)
+    else:
+        dt = _quantity(raw_dt, "s", f"{label}: study.dt")
     if output_dt is not None and not dt_auto:
         from truckdyn.solve.run_args import check_output_dt
 
