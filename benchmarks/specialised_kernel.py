@@ -71,10 +71,11 @@ def source(model: VehicleModel, structure: bool = False) -> str:
                      f"    on[{c}] = s",
                      "    if s >= 0:",
                      "        w = 0.0", "        wd = 0.0", "        wx = 0.0",
-                     "        for m in range(sd.m0[s], sd.m1[s]):",
-                     f"            w += phi[{c}, m] * eta[m]",
-                     f"            wd += phi[{c}, m] * etad[m]",
-                     f"            wx += dphi[{c}, m] * eta[m]",
+                     "        for mm in range(sd.m0[s], sd.m1[s]):",
+                     "            mu = np.uint64(mm)",
+                     f"            w += phi[{c}, mu] * eta[mu]",
+                     f"            wd += phi[{c}, mu] * etad[mu]",
+                     f"            wx += dphi[{c}, mu] * eta[mu]",
                      "        z += w", "        zd += wd + rd.spd[0, hk] * wx",
                      f"    zr[{c}] = z", f"    zrd[{c}] = zd"]
         body += ["    for m in range(nm):", "        gen[m] = 0.0"]
@@ -101,8 +102,9 @@ def source(model: VehicleModel, structure: bool = False) -> str:
         body.append(f"    fe[{i}] = f")
         if structure and e.contact >= 0:
             body += [f"    so = on[{e.contact}]", "    if so >= 0:",
-                     "        for m in range(sd.m0[so], sd.m1[so]):",
-                     f"            gen[m] += phi[{e.contact}, m] * f"]
+                     "        for mm in range(sd.m0[so], sd.m1[so]):",
+                     "            mu = np.uint64(mm)",
+                     f"            gen[mu] += phi[{e.contact}, mu] * f"]
         for j, c in terms:
             body.append(f"    g{j} -= {_lit(c)} * f")
     for i in range(n):
@@ -200,9 +202,9 @@ def _modal_stage(k: int) -> list[str]:
     out = ["        for m in range(nm):",
            "            if ms.etd[m] != 0:",
            f"                g = {g}", f"                e0 = {e0}", f"                e1 = {e1}",
-           "                et[m] = ms.E2[m, 0, 0] * e0 + ms.E2[m, 0, 1] * e1 + ms.q[m, 0] * g",
-           f"                ev[{k}, m] = ms.E2[m, 1, 0] * e0 + ms.E2[m, 1, 1] * e1 + "
-           "ms.q[m, 1] * g",
+           "                et[m] = ms.E2[0, 0, m] * e0 + ms.E2[0, 1, m] * e1 + ms.q[0, m] * g",
+           f"                ev[{k}, m] = ms.E2[1, 0, m] * e0 + ms.E2[1, 1, m] * e1 + "
+           "ms.q[1, m] * g",
            "            else:",
            f"                et[m] = eta[m] + {c} * ev[{k - 1}, m]",
            f"                ev[{k}, m] = etad[m] + {c} * ea[{k - 1}, m]"]
@@ -217,10 +219,10 @@ _MODAL_UPDATE = [
     "                gab = 2.0 * (ea[1, m] + ea[2, m])",
     "                e0 = eta[m]",
     "                e1 = etad[m]",
-    "                eta[m] = (ms.E[m, 0, 0] * e0 + ms.E[m, 0, 1] * e1 + ms.f1[m, 0] * ea[0, m]",
-    "                          + ms.f2[m, 0] * gab + ms.f3[m, 0] * ea[3, m])",
-    "                etad[m] = (ms.E[m, 1, 0] * e0 + ms.E[m, 1, 1] * e1 + ms.f1[m, 1] * ea[0, m]",
-    "                           + ms.f2[m, 1] * gab + ms.f3[m, 1] * ea[3, m])",
+    "                eta[m] = (ms.E[0, 0, m] * e0 + ms.E[0, 1, m] * e1 + ms.f1[0, m] * ea[0, m]",
+    "                          + ms.f2[0, m] * gab + ms.f3[0, m] * ea[3, m])",
+    "                etad[m] = (ms.E[1, 0, m] * e0 + ms.E[1, 1, m] * e1 + ms.f1[1, m] * ea[0, m]",
+    "                           + ms.f2[1, m] * gab + ms.f3[1, m] * ea[3, m])",
     "            else:",
     "                eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])",
     "                etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])"]

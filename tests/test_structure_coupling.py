@@ -279,7 +279,7 @@ def test_etd_integrates_a_forced_oscillator_exactly_in_its_linear_part() -> None
     t = 0.0
     for _ in range(250):
         gu, ga, gc = g0 + g1 * t, g0 + g1 * (t + h / 2), g0 + g1 * (t + h)
-        u = ms.E[0] @ u + ms.f1[0] * gu + 2 * ms.f2[0] * (ga + ga) + ms.f3[0] * gc
+        u = ms.E[:, :, 0] @ u + ms.f1[:, 0] * gu + 2 * ms.f2[:, 0] * (ga + ga) + ms.f3[:, 0] * gc
         t += h
     # exact: particular solution (g0 + g1 t)/w^2 - 2 zeta g1 / w^3 plus the homogeneous part
     # from rest, decaying as exp(-zeta w t): after 250 steps (1 s) a factor 3e-25 is left

@@ -788,8 +788,8 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                             g = 2.0 * ea[2, m] - ea[0, m]
                             e0 = wk.eta_a[m]
                             e1 = wk.etad_a[m]
-                        et[m] = ms.E2[m, 0, 0] * e0 + ms.E2[m, 0, 1] * e1 + ms.q[m, 0] * g
-                        ev[k, m] = ms.E2[m, 1, 0] * e0 + ms.E2[m, 1, 1] * e1 + ms.q[m, 1] * g
+                        et[m] = ms.E2[0, 0, m] * e0 + ms.E2[0, 1, m] * e1 + ms.q[0, m] * g
+                        ev[k, m] = ms.E2[1, 0, m] * e0 + ms.E2[1, 1, m] * e1 + ms.q[1, m] * g
                     else:
                         et[m] = eta[m] + c * ev[k - 1, m]
                         ev[k, m] = etad[m] + c * ea[k - 1, m]
@@ -863,10 +863,10 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                 gab = 2.0 * (ea[1, m] + ea[2, m])
                 e0 = eta[m]
                 e1 = etad[m]
-                eta[m] = (ms.E[m, 0, 0] * e0 + ms.E[m, 0, 1] * e1 + ms.f1[m, 0] * ea[0, m]
-                          + ms.f2[m, 0] * gab + ms.f3[m, 0] * ea[3, m])
-                etad[m] = (ms.E[m, 1, 0] * e0 + ms.E[m, 1, 1] * e1 + ms.f1[m, 1] * ea[0, m]
-                           + ms.f2[m, 1] * gab + ms.f3[m, 1] * ea[3, m])
+                eta[m] = (ms.E[0, 0, m] * e0 + ms.E[0, 1, m] * e1 + ms.f1[0, m] * ea[0, m]
+                          + ms.f2[0, m] * gab + ms.f3[0, m] * ea[3, m])
+                etad[m] = (ms.E[1, 0, m] * e0 + ms.E[1, 1, m] * e1 + ms.f1[1, m] * ea[0, m]
+                           + ms.f2[1, m] * gab + ms.f3[1, m] * ea[3, m])
             else:
                 eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])
                 etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])

@@ -38,8 +38,10 @@ class ModalStep(NamedTuple):
     """ETDRK4 coefficients of every mode for one step ``h`` (arrays over the modes ``nm``).
 
     ``etd[m]`` is 1 when mode ``m`` is integrated this way (diagonal damping), 0 when it is left
-    to the classical RK4 (a structure with a full modal damping block). ``E``, ``E2``: (nm, 2, 2);
-    ``q``, ``f1``, ``f2``, ``f3``: (nm, 2), the second columns.
+    to the classical RK4 (a structure with a full modal damping block). ``E``, ``E2``: (2, 2, nm);
+    ``q``, ``f1``, ``f2``, ``f3``: (2, nm), the second columns. The mode is the last index, so
+    that the engine's loops over the modes read each coefficient with unit stride (with the
+    mode first, the compiler gathered them, which cost a structure run 16 % on an AVX-512 CPU).
     """
 
     etd: np.ndarray
@@ -122,11 +124,14 @@ def modal_step(omega: np.ndarray, zeta: np.ndarray, h: float,
     f2 = h * (p2 - 2.0 * p3)
     f3 = h * (-p2 + 4.0 * p3)
 
-    def col(m: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(m[:, :, 1])
+    def col(m: np.ndarray) -> np.ndarray:  # (nm, 2, 2) -> its second column, mode last
+        return np.ascontiguousarray(m[:, :, 1].T)
 
-    return ModalStep(np.ascontiguousarray(etd, dtype=np.int64), np.ascontiguousarray(e_full),
-                     np.ascontiguousarray(e_half), col(q), col(f1), col(f2), col(f3))
+    def last(m: np.ndarray) -> np.ndarray:  # (nm, 2, 2) -> (2, 2, nm)
+        return np.ascontiguousarray(np.moveaxis(m, 0, -1))
+
+    return ModalStep(np.ascontiguousarray(etd, dtype=np.int64), last(e_full), last(e_half),
+                     col(q), col(f1), col(f2), col(f3))
 
 
 def no_modal_step() -> ModalStep:

@@ -160,7 +160,8 @@ def _modal_step(structures: Sequence[Any], dt: float) -> Any:
             cache[key] = modal_step(st.omega, st.zeta if diag else np.zeros(st.n_modes), dt,
                                     np.full(st.n_modes, 1 if diag else 0, dtype=np.int64))
         parts.append(cache[key])
-    return ModalStep(*(np.ascontiguousarray(np.concatenate([getattr(p, f) for p in parts]))
+    return ModalStep(*(np.ascontiguousarray(np.concatenate([getattr(p, f) for p in parts],
+                                                           axis=-1))  # the mode is last
                        for f in ModalStep._fields))
 
 
