@@ -7,10 +7,15 @@ the step its time-step check accepts up to 4 ms: the engine call of ``simulate``
 same problem integrated by a kernel written for that vehicle alone
 (``benchmarks/specialised_kernel.py``: topology and constants unrolled, the element kernels
 called directly, the same RK4), least CPU time of 7 calls, side by side in one process; the
-ratio, and the largest difference of the recorded histories relative to their range (the same
-arithmetic up to the reassociation fast-math allows). The specialised kernel's own compilation
+ratio, and the largest difference of the recorded histories relative to their range (at least
+a millionth of the largest range of the same kind; the same arithmetic up to the reassociation
+fast-math allows). The specialised kernel's own compilation
 (seconds per vehicle) is not in its time. Also the fixed cost of ``simulate`` outside the
 engine (road rows, equilibrium cache, dataset), as the whole call minus the engine call.
+The last two rows are runs on structures: a truck over the shipped 25 m bridge (60 s, the
+bridge's modes in the loop all the way), and the articulated spatial truck over a row of
+eight 30 m bridges of 16 modes each, 10 m apart (a smooth road, until the last axle has
+left the last bridge).
 """
 
 from __future__ import annotations
@@ -35,6 +40,10 @@ DURATION = 60.0
 #: the vehicle and the shipped structure of the run on a structure
 ON_STRUCTURE = "three-axle-balanced-planar"
 STRUCTURE = "bridge-25m"
+#: the vehicle, number of bridges and modes per bridge of the run over a row of bridges
+ON_ROW = "five-axle-artic-spatial"
+ROW_BRIDGES = 8
+ROW_MODES = 16
 
 
 def best(fn, n: int = 7) -> float:
@@ -80,6 +89,25 @@ def main() -> None:
                         structure=STRUCTURE)
 
     ratios.append(measure(f"{ON_STRUCTURE} on {STRUCTURE}", m, run_on, dt, structure=True))
+    # several structures: an articulated truck over a row of bridges (each contact sums the
+    # modes of the structure under it only)
+    from truckdyn.solve.simulate import crossing
+    from truckdyn.structure import load_structure
+
+    row = [load_structure({"structure": {
+        "type": "beam", "start": f"{40 * i} m", "length": "30 m", "E": "3.5e10 Pa",
+        "I": "1.39 m^4", "mass_per_length": "18000 kg/m", "supports": ["0 m", "30 m"],
+        "elements": 60, "modes": ROW_MODES}}) for i in range(ROW_BRIDGES)]
+    m = load_vehicle(ON_ROW)
+    start, dist = crossing(m, row)
+    dt = min(4e-3, stable_step(m, 4e-3, 4e-3))
+
+    def run_row(m=m, dt=dt):
+        return simulate(m, "flat", SPEED, distance=dist, start=start, dt=dt, output_dt=4e-3,
+                        structure=row)
+
+    ratios.append(measure(f"{ON_ROW} on {ROW_BRIDGES}x{ROW_MODES}-mode bridges", m, run_row, dt,
+                          structure=True))
     print(f"generic / specialised: {min(ratios):.2f} .. {max(ratios):.2f} "
           f"(target <= 1.25)")
 
@@ -105,7 +133,11 @@ def measure(name: str, m, run, dt: float, structure: bool = False) -> float:
     if structure:
         pairs.append((out_g.eta, out_s.eta))
     for a, b in pairs:
+        # each channel relative to its range, at least a millionth of the largest range of its
+        # kind: a channel the run hardly moves (the roll of a truck on a smooth road, 1e-14 rad)
+        # would show its rounding as a large relative difference
         rng = np.ptp(b, axis=0)
+        rng = np.maximum(rng, 1e-6 * rng.max()) if rng.size and rng.max() > 0 else rng
         rng[rng == 0] = 1.0
         diff = max(diff, float(np.max(np.abs(a - b) / rng)))
     print(f"{name:32s} {dt * 1e3:5.2g}ms {t_gen * 1e3:7.1f}ms {t_spec * 1e3:7.1f}ms "

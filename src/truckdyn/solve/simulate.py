@@ -529,10 +529,12 @@ def _structure_vars(structures: Sequence[Any], eta: np.ndarray, dtype: str) -> d
     if not structures:
         return {}
     eta = np.asarray(eta, dtype=float)
-    keys = ("displacement", "bending_moment", "strain")
+    # the outputs some structure has (a beam without a strain depth has no strain)
+    keys = [k for k in ("displacement", "bending_moment", "strain")
+            if any(k in st.recovery for st in structures)]
     total = sum(st.stations.size for st in structures)
     # every structure's outputs written into its columns of one array per output (no copies
-    # to concatenate); NaN where a structure has no such output (a beam without strain depth)
+    # to concatenate); NaN where a structure has no such output
     full = {k: np.empty((eta.shape[0], total)) for k in keys}
     stations, names = [], []
     m0 = c0 = 0
@@ -588,9 +590,9 @@ def _structure_extra(structures: Sequence[Any], sv: dict[str, Any], model: Vehic
              "strain": ("1", "strain at the bottom of the top layer")}
     data: dict[str, Any] = {}
     for key, (unit, name) in units.items():
-        arr = sv[key]
-        if np.all(np.isnan(arr)):
+        if key not in sv:  # no structure of the run has it
             continue
+        arr = sv[key]
         data[f"structure_{key}"] = (("time", "station"), arr, {"units": unit, "long_name": name})
     qs, spans = [], []
     for st in structures:
