@@ -141,6 +141,27 @@ def test_local_pools_and_dask_give_identical_results(tmp_path: Path) -> None:
         pd.testing.assert_frame_equal(ref, results(tmp_path / other), check_exact=True)
 
 
+def test_dask_settings_are_one_future_keyed_by_their_content() -> None:
+    """The settings go to the workers as one future whose key is their content: a dict given
+    to ``client.scatter`` would be scattered value by value under its own keys ("dt", ...), so
+    that a second run on the same client read the first one's values (a wear run's second
+    epoch computed on the first one's road, about one run in four) or hung on a released key."""
+    from truckdyn.study.executors import scatter_settings
+
+    ex = DaskExecutor(workers=1)
+    ex.start()
+    try:
+        assert ex.client is not None
+        a = scatter_settings(ex.client, {"dt": 0.004, "grid": [1.0, 2.0]})
+        b = scatter_settings(ex.client, {"dt": 0.002, "grid": [1.0, 2.0]})
+        assert a.key != b.key
+        assert scatter_settings(ex.client, {"dt": 0.004, "grid": [1.0, 2.0]}).key == a.key
+        assert ex.client.submit(lambda s: s["dt"], a, pure=False).result() == 0.004
+        assert ex.client.submit(lambda s: s["dt"], b, pure=False).result() == 0.002
+    finally:
+        ex.close()
+
+
 def test_time_histories_are_kept_per_scenario(tmp_path: Path) -> None:
     import xarray as xr
 

@@ -211,6 +211,19 @@ class LocalExecutor:
             self._pool = None
 
 
+def scatter_settings(client: Any, settings: dict[str, Any]) -> Any:
+    """``settings`` on every worker of ``client`` as one future, keyed by its content.
+
+    ``client.scatter(a_dict)`` would scatter each value under its dict key ("vehicles", "dt",
+    ...), so that the settings of a later run on the same client reuse the keys of an earlier
+    one: its tasks then read the earlier run's values, or wait for ever on a key being released
+    (seen: a wear run's second epoch on the first one's road, and a hang). One object in a list
+    gets a key from its content (``hash=True``).
+    """
+    [shared] = client.scatter([settings], broadcast=True, hash=True)
+    return shared
+
+
 class DaskExecutor:
     """A Dask distributed cluster: an existing scheduler or a LocalCluster on loopback."""
 
@@ -288,7 +301,7 @@ class DaskExecutor:
         from truckdyn.study.worker import run_chunk
 
         assert self.client is not None, "start() first"
-        shared = self.client.scatter(settings, broadcast=True)
+        shared = scatter_settings(self.client, settings)
         ac = as_completed(loop=self.client.loop)
         pending: dict[Any, Task] = {}
         it = iter(tasks)

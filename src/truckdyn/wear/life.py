@@ -256,8 +256,10 @@ def _map(executor: Any, settings: dict[str, Any], tasks: list[Any]) -> Iterator[
     if getattr(executor, "kind", "") == "dask":
         from distributed import as_completed
 
+        from truckdyn.study.executors import scatter_settings
+
         client = executor.client
-        shared = client.scatter(settings, broadcast=True)
+        shared = scatter_settings(client, settings)
         futs = {client.submit(P.run_chunk, shared, t.scenarios, pure=False): t for t in tasks}
         for fut in as_completed(list(futs), loop=client.loop):
             t = futs[fut]
