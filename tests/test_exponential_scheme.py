@@ -297,7 +297,10 @@ def test_auto_step_follows_the_record(road: object) -> None:
     assert auto_dt_max("rk4", 8e-3) == auto_dt_max("rk4") == 4e-3
     assert auto_dt_max("exponential") == 4e-3
     assert auto_dt_max("exponential", 8e-3) == auto_dt_max("exponential", 0.1) == 8e-3
-    assert auto_dt_max("exponential", 2e-3) == 4e-3  # auto_step then divides the record
+    # never above a finer record (it was refused: "below the integration step dt_max")
+    assert auto_dt_max("exponential", 2e-3) == auto_dt_max("rk4", 2e-3) == 2e-3
+    ds = simulate(m, road, SPEED, duration=1.0, dt="auto", output_dt="2 ms")
+    assert ds.attrs["dt_s"] == pytest.approx(2e-3) and ds.attrs["output_dt_s"] == 2e-3
     ds = simulate(m, road, SPEED, duration=4.0, dt="auto", scheme="exponential")
     assert ds.attrs["dt_s"] == pytest.approx(4e-3)
     assert np.isfinite(run_metrics(ds)["ride"]["seat"]["aw_m_s2"])

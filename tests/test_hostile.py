@@ -125,6 +125,8 @@ CLI_QUANTITY_CASES = [
      ["--output-dt", "multiple"]),
     (["simulate", "quarter-truck", "--output-dt", "1ms", "--dt", "2ms"],
      ["--output-dt", "below"]),
+    (["simulate", "quarter-truck", "--duration", "1s", "--output-dt", "1e300s"],
+     ["--output-dt", "longer", "--duration"]),
     (["simulate", "quarter-truck", "--duration", "1s", "--distance", "1km"],
      ["--duration", "--distance"]),
     (["chapter", "--out", "{tmp}/c", "--speeds", "40km/h,nan"], ["--speeds", "finite"]),
@@ -534,3 +536,20 @@ def test_a_test_label_with_markup_prints_as_written(capsys, tmp_path: Path) -> N
     code, out, err = run(capsys, "fit", "damper", str(raw), "--model", "linear", "--quiet")
     assert code == 0, err
     assert "[bold red]x[/]" in out and "sine[/b]" in out
+
+
+def test_a_record_interval_longer_than_the_run_is_refused() -> None:
+    """An ``output_dt`` longer than the run recorded nothing after the start and stretched the
+    run to one interval: 1e300 s asked numpy for an array of 1e302 steps (a traceback). Now a
+    one-line error naming ``output_dt``, by distance and with the automatic step too."""
+    from truckdyn.road.generate import generate_profile
+    from truckdyn.solve.simulate import simulate
+    from truckdyn.vehicle import load_vehicle
+
+    m = load_vehicle("quarter-truck")
+    road = generate_profile(road_class="C", length=200.0, seed=1)
+    for dt in ("4 ms", "auto"):
+        with pytest.raises(InputError, match=r"^output_dt: 1e\+300 s is longer than the run"):
+            simulate(m, road, 20.0, distance="50 m", dt=dt, output_dt="1e300 s")
+    ds = simulate(m, road, 20.0, distance="50 m", dt="4 ms", output_dt="2.5 s")  # = the run
+    assert ds["time"].size == 2

@@ -102,7 +102,7 @@ def simulate_cmd(
     from truckdyn.files import check_output_file
     from truckdyn.road.for_run import read_speed_profile, road_for_model, speed_history_travel
     from truckdyn.solve.auto_step import is_auto, simulate_auto
-    from truckdyn.solve.run_args import check_length, check_output_dt, check_step
+    from truckdyn.solve.run_args import check_length, check_output_dt, check_record_fits, check_step
     from truckdyn.solve.simulate import simulate
     from truckdyn.solve.summary import run_metrics
     from truckdyn.vehicle.library import load_vehicle
@@ -134,6 +134,8 @@ def simulate_cmd(
         out_dt = to_si(output_dt, "s", "--output-dt", positive=True)
         if step is not None:
             out_dt = check_output_dt(out_dt, step, "--output-dt", "--dt")
+        if dur is not None:
+            check_record_fits(out_dt, dur, "--output-dt", "--duration")
     if out is not None:
         check_output_file(out, "--out")
         if out.suffix.lower() not in (".nc", ".csv", ".mat"):

@@ -37,18 +37,17 @@ def auto_dt_max(scheme: str = "rk4", output_dt: float | None = None) -> float:
     """The largest step ``dt = "auto"`` may take (s): the one definition for ``simulate``, the
     command line and studies.
 
-    RK4: :data:`DT_MAX` (4 ms). The exponential scheme is stable at 8 ms, but the record cannot
-    be finer than the step, and the default outputs need a 4 ms record (the ISO 2631-1 ride
-    metrics: the Wk band up to 80 Hz needs at least 160 Hz). So the step follows the outputs:
-    the recording interval asked for (``output_dt``), between 4 ms and :data:`EXP_DT_MAX`;
-    without one, 4 ms. At 4 ms the exponential scheme costs 1.0-1.5x what it costs at 8 ms for
-    the built-in trucks, and its element forces are 2-4x closer to a fine reference
-    (``BENCHMARKS.md``).
+    The record cannot be finer than the step, so the step follows the outputs: at most the
+    recording interval asked for (``output_dt``), and without one the 4 ms record the default
+    outputs need (the ISO 2631-1 ride metrics: the Wk band up to 80 Hz needs at least 160 Hz).
+    RK4 goes up to :data:`DT_MAX` (4 ms); the exponential scheme, stable at 8 ms, up to
+    :data:`EXP_DT_MAX` when the record allows it. At 4 ms the exponential scheme costs 1.0-1.5x
+    what it costs at 8 ms for the built-in trucks, and its element forces are 2-4x closer to a
+    fine reference (``BENCHMARKS.md``).
     """
-    if scheme == "rk4":
-        return DT_MAX
+    limit = DT_MAX if scheme == "rk4" else EXP_DT_MAX
     out = DEFAULT_OUTPUT_DT if output_dt is None else float(output_dt)
-    return min(EXP_DT_MAX, max(DT_MAX, out))
+    return min(limit, out)
 
 
 def auto_step(model: Any, dt_max: float = DT_MAX, output_dt: float | None = None,

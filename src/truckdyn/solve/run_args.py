@@ -105,6 +105,16 @@ def check_output_dt(output_dt: Any, dt: float, name: str = "output_dt",
     return out
 
 
+def check_record_fits(output_dt: float, duration: float, name: str = "output_dt",
+                      duration_name: str = "the run") -> None:
+    """Refuse a recording interval longer than the run: it would record nothing after the
+    start, and the run would be stretched to one interval (an ``output_dt`` of 1e300 s asked
+    for an array of that many steps)."""
+    if output_dt > duration * (1.0 + MULTIPLE_RTOL):
+        raise InputError(f"{name}: {output_dt:g} s is longer than {duration_name} "
+                         f"({duration:g} s)")
+
+
 def _is_multiple(out: float, dt: float) -> bool:
     k = round(out / dt)
     return k >= 1 and abs(k * dt - out) <= MULTIPLE_RTOL * out
@@ -165,4 +175,5 @@ def normalize_run_args(profile: Any, speed: Any, duration: Any = None, distance:
 
 
 __all__ = ["DEFAULT_OUTPUT_DT", "RunArgs", "check_length", "check_memory", "check_output_dt",
-           "check_profile", "check_speed", "check_step", "normalize_run_args", "output_bytes"]
+           "check_profile", "check_record_fits", "check_speed", "check_step",
+           "normalize_run_args", "output_bytes"]

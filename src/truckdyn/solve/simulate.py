@@ -320,6 +320,7 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
 
             check_modes_for_step(_rk4_structures(structures), dt,
                                  contact_stiffness=_tire_stiffness(models))
+    asked_output_dt = output_dt is not None
     if output_dt is None:
         output_dt = max(dt, 0.004)
     rec_every = max(1, round(output_dt / dt))
@@ -334,6 +335,10 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         duration = _duration_for(float(distance), *speeds[0])
     if not (duration > 0 and math.isfinite(duration)):
         raise InputError(f"duration: must be positive, got {duration}")
+    from truckdyn.solve.run_args import check_record_fits
+
+    if asked_output_dt:  # else the steps below would grow to one interval
+        check_record_fits(output_dt, duration)
     nsteps = max(1, math.ceil(duration / dt - 1e-9))
     nsteps = math.ceil(nsteps / rec_every) * rec_every
     # the vehicles' speeds and positions at the half steps, in one block
