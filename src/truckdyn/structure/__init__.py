@@ -9,8 +9,7 @@ recovery matrices and, through ``kernel_data()``, the plain arrays of
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
+import functools
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -53,8 +52,6 @@ def load_structure(source: str | Path | Mapping[str, Any] | StructureDescription
 
 #: how many built structures :func:`shared_structure` keeps (the least recently used goes)
 SHARED_CACHE = 8
-_SHARED: OrderedDict[str, StructureModel] = OrderedDict()
-_SHARED_LOCK = threading.Lock()
 
 
 def shared_structure(source: str | Path | Mapping[str, Any] | StructureDescription
@@ -70,19 +67,15 @@ def shared_structure(source: str | Path | Mapping[str, Any] | StructureDescripti
     from truckdyn.structure.schema import StructureDescription, load_description
 
     desc = source if isinstance(source, StructureDescription) else load_description(source)
-    key = desc.model_dump_json()
-    with _SHARED_LOCK:
-        got = _SHARED.get(key)
-        if got is not None:
-            _SHARED.move_to_end(key)
-            return got
-    got = build_structure(desc)  # outside the lock: a second thread may build it too
-    with _SHARED_LOCK:
-        _SHARED[key] = got
-        _SHARED.move_to_end(key)
-        while len(_SHARED) > SHARED_CACHE:
-            _SHARED.popitem(last=False)
-    return got
+    return _built(desc.model_dump_json())
+
+
+@functools.lru_cache(maxsize=SHARED_CACHE)
+def _built(text: str) -> StructureModel:
+    """The model of a validated description's JSON (its round trip is exact)."""
+    from truckdyn.structure.schema import StructureDescription
+
+    return build_structure(StructureDescription.model_validate_json(text))
 
 
 def pack_structures(models: Sequence[StructureModel]) -> StructureData:
