@@ -41,6 +41,16 @@ import numpy as np
 NPAR = 32
 #: Largest number of internal states of one element.
 MAXSTATE = 3
+#: Lanes of a batch (:mod:`truckdyn.solve.lanes`): runs of one vehicle integrated side by side,
+#: a compile-time constant so that every loop over them is one vector of 8 doubles (AVX-512)
+LANES = 32
+#: LLVM fast-math flags of the element kernels and of every loop over them (the engines,
+#: :mod:`truckdyn.solve.engine` and :mod:`truckdyn.solve.lanes`): contraction (FMA), no signed
+#: zeros, reciprocals; no reassociation and no 'nnan'/'ninf' (see the engine). A kernel that is
+#: a called function rather than inlined states them itself: numba compiles a callee without
+#: flags of its own with those of the first caller in the process, so that its bits would
+#: depend on which caller ran first.
+KERNEL_FASTMATH = {"contract", "nsz", "arcp"}
 #: Deflection rate (m/s) up to which :meth:`ForceElement.time_constant` bounds an element's
 #: fastest relaxation (the time-step check uses it).
 V_MAX = 1.0

@@ -35,6 +35,8 @@ from numba import njit
 from truckdyn.components import kinds as K
 from truckdyn.components import registry
 from truckdyn.components.base import (
+    KERNEL_FASTMATH,
+    LANES,
     NPAR,
     V_MAX,
     ElementBase,
@@ -445,6 +447,8 @@ class TableDamper(_DamperBase):
 # Packed row of the Besinger damper.
 _B_CC, _B_CE, _B_CB, _B_VLIM, _B_ALPHA, _B_IALPHA, _B_C1, _B_C2 = range(8)
 _B_K1, _B_K2, _B_FHI, _B_FLO, _B_ICB, _B_CMIN, _B_CMAX = range(8, 15)
+#: most iterations of the inverse damper law (it mostly ends after one or two)
+BESINGER_MAXIT = 60
 
 
 @njit(cache=True, inline="always")
@@ -479,35 +483,14 @@ def besinger_fc_slope(p: np.ndarray, v: float) -> float:
     return besinger_fc_slope_at(p.reshape((1, p.shape[0])), 0, v)
 
 
-@njit(cache=True)
-def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
-    """Damper-element speed ``v_d`` with ``Fc(v_d) = f``: the inverse of the damper law.
-
-    Above the knee force ``Ce vlim`` the inverse is closed-form; between the two one-sided limits
-    of ``Fc`` at ``vlim`` it is ``vlim``; below, an iteration on ``Fc(v) = f`` from a
-    closed-form guess (the quadratic small-``|v|/alpha`` expansion, or the hyperbolic
-    large-``|v|/alpha`` asymptote when the first lies beyond ``|v| = alpha``), safeguarded by the
-    bracket ``f/Cmax <= v <= f/Cmin`` (bisection if a step leaves it).
-
-    The iteration is Halley's (third order): with ``g(v) = Fc(v) - f``, the step is
-    ``-2 g g' / (2 g'^2 - g g'')``, which costs what a Newton step costs here (one square root
-    and two divisions; ``g'`` and ``g''`` reuse them) and needs one iteration less: from the
-    closed-form guess it mostly ends after one or two. With ``q = v / alpha`` and
-    ``r = (1 + q^2)^-1/2``: ``g' = c2 + c1 t (1 + r^2)``, ``t = q r``, and
-    ``g'' = c1 r^3 (1 + r^2 (1 - 2 q^2)) / alpha``. If the Halley denominator is not positive
-    the Newton step is taken. The iteration stops when a step is below
-    ``3e-6 (|v| + alpha)``, after which (cubic convergence) the error is below about ``1e-15``
-    relative. No allocation.
-    """
-    if f >= p[e, _B_FHI]:
-        return p[e, _B_VLIM] + (f - p[e, _B_FHI]) * p[e, _B_ICB]
-    if f >= p[e, _B_FLO]:
-        return p[e, _B_VLIM]
+@njit(cache=True, inline="always")
+def _besinger_start_at(p: np.ndarray, e: int, f: float) -> tuple[float, float, float, float]:
+    """The start ``(v, lo, hi, tol)`` of :func:`besinger_vd_at`'s iteration below the knee
+    force: the closed-form guess inside the bracket, the bracket and the step tolerance."""
     alpha = p[e, _B_ALPHA]
-    ia = p[e, _B_IALPHA]
     c1 = p[e, _B_C1]
     c2 = p[e, _B_C2]
-    phi = f * ia
+    phi = f * p[e, _B_IALPHA]
     if f >= 0.0:
         sg = 1.0
         cs = p[e, _B_CE]
@@ -527,28 +510,69 @@ def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
     v = q * alpha
     if not (lo <= v <= hi):
         v = 0.5 * (lo + hi)
-    tol = 3e-6 * (abs(v) + alpha)
-    for _ in range(60):
-        q = v * ia
-        r = 1.0 / math.sqrt(1.0 + q * q)
-        t = q * r
-        res = v * (c1 * t + c2) - f
-        if res == 0.0:
+    return v, lo, hi, 3e-6 * (abs(v) + alpha)
+
+
+@njit(cache=True, inline="always")
+def _besinger_halley_at(p: np.ndarray, e: int, f: float, v: float, lo: float, hi: float
+                        ) -> tuple[float, float, float, bool]:
+    """One safeguarded Halley step of :func:`besinger_vd_at` from ``v``: ``(vn, lo, hi,
+    exact)``, the bracket narrowed by the residual's sign; ``exact`` when ``Fc(v) = f``
+    holds exactly (``v`` is then the answer)."""
+    ia = p[e, _B_IALPHA]
+    c1 = p[e, _B_C1]
+    c2 = p[e, _B_C2]
+    q = v * ia
+    r = 1.0 / math.sqrt(1.0 + q * q)
+    t = q * r
+    res = v * (c1 * t + c2) - f
+    if res > 0.0:
+        hi = min(hi, v)
+    else:
+        lo = max(lo, v)
+    r2 = r * r
+    g1 = c2 + c1 * t * (1.0 + r2)
+    g2 = c1 * r2 * r * (1.0 + r2 * (1.0 - 2.0 * q * q)) * ia
+    den = 2.0 * g1 * g1 - res * g2
+    if den > 0.0:
+        vn = v - 2.0 * res * g1 / den
+    else:
+        vn = v - res / g1
+    if not (lo <= vn <= hi):
+        vn = 0.5 * (lo + hi)
+    return vn, lo, hi, res == 0.0
+
+
+@njit(cache=True, fastmath=KERNEL_FASTMATH)
+def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
+    """Damper-element speed ``v_d`` with ``Fc(v_d) = f``: the inverse of the damper law.
+
+    Above the knee force ``Ce vlim`` the inverse is closed-form; between the two one-sided limits
+    of ``Fc`` at ``vlim`` it is ``vlim``; below, an iteration on ``Fc(v) = f`` from a
+    closed-form guess (the quadratic small-``|v|/alpha`` expansion, or the hyperbolic
+    large-``|v|/alpha`` asymptote when the first lies beyond ``|v| = alpha``), safeguarded by the
+    bracket ``f/Cmax <= v <= f/Cmin`` (bisection if a step leaves it).
+
+    The iteration is Halley's (third order): with ``g(v) = Fc(v) - f``, the step is
+    ``-2 g g' / (2 g'^2 - g g'')``, which costs what a Newton step costs here (one square root
+    and two divisions; ``g'`` and ``g''`` reuse them) and needs one iteration less: from the
+    closed-form guess it mostly ends after one or two. With ``q = v / alpha`` and
+    ``r = (1 + q^2)^-1/2``: ``g' = c2 + c1 t (1 + r^2)``, ``t = q r``, and
+    ``g'' = c1 r^3 (1 + r^2 (1 - 2 q^2)) / alpha``. If the Halley denominator is not positive
+    the Newton step is taken. The iteration stops when a step is below
+    ``3e-6 (|v| + alpha)``, after which (cubic convergence) the error is below about ``1e-15``
+    relative. No allocation. The start and the step are the functions
+    :func:`besinger_lanes_at` runs across lanes, so both give the same bits.
+    """
+    if f >= p[e, _B_FHI]:
+        return p[e, _B_VLIM] + (f - p[e, _B_FHI]) * p[e, _B_ICB]
+    if f >= p[e, _B_FLO]:
+        return p[e, _B_VLIM]
+    v, lo, hi, tol = _besinger_start_at(p, e, f)
+    for _ in range(BESINGER_MAXIT):
+        vn, lo, hi, exact = _besinger_halley_at(p, e, f, v, lo, hi)
+        if exact:
             return v
-        if res > 0.0:
-            hi = min(hi, v)
-        else:
-            lo = max(lo, v)
-        r2 = r * r
-        g1 = c2 + c1 * t * (1.0 + r2)
-        g2 = c1 * r2 * r * (1.0 + r2 * (1.0 - 2.0 * q * q)) * ia
-        den = 2.0 * g1 * g1 - res * g2
-        if den > 0.0:
-            vn = v - 2.0 * res * g1 / den
-        else:
-            vn = v - res / g1
-        if not (lo <= vn <= hi):
-            vn = 0.5 * (lo + hi)
         if abs(vn - v) <= tol:
             return vn
         v = vn
@@ -572,6 +596,62 @@ def besinger_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray,
     f = y * (p[e, _B_K1] + p[e, _B_K2] * y * y)
     ds[o + 0] = v - besinger_vd_at(p, e, f)
     return f
+
+
+@njit(cache=True, inline="always")
+def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np.ndarray,
+                      o: int, DS: np.ndarray, F: np.ndarray, W: np.ndarray) -> None:
+    """:func:`besinger_kernel_at` for the :data:`~truckdyn.components.base.LANES` lanes of a
+    batch (:mod:`truckdyn.solve.lanes`): element ``e``'s deflection and rate of lane ``l`` in
+    ``X[e, l]``, ``V[e, l]``, its state in ``S[l, o]``, its rate into ``DS[l, o]``, its force
+    into ``F[e, l]``; ``W`` is a ``(6, LANES)`` scratch block.
+
+    The same arithmetic as :func:`besinger_vd_at` (its start and Halley step), arranged so that
+    a compiler can run the lanes side by side in vector registers: every lane's start, then
+    each iteration for all lanes at once with the lanes that have converged (or need none:
+    above the knee, on the plateau) masked, until none is left. Each lane takes the steps its
+    single run takes, so the bits are the same.
+    """
+    fhi = p[e, _B_FHI]
+    flo = p[e, _B_FLO]
+    vlim = p[e, _B_VLIM]
+    icb = p[e, _B_ICB]
+    k1 = p[e, _B_K1]
+    k2 = p[e, _B_K2]
+    nact = 0
+    for l in range(LANES):
+        y = S[l, o]
+        f = y * (k1 + k2 * y * y)
+        F[e, l] = f
+        v, lo, hi, tol = _besinger_start_at(p, e, f)
+        top = f >= fhi
+        act = not top and not f >= flo
+        W[0, l] = vlim + (f - fhi) * icb if top else vlim
+        W[1, l] = v
+        W[2, l] = lo
+        W[3, l] = hi
+        W[4, l] = tol
+        W[5, l] = 1.0 if act else 0.0
+        nact += 1 if act else 0
+    for _ in range(BESINGER_MAXIT):
+        if nact == 0:
+            break
+        nact = 0
+        for l in range(LANES):
+            a = W[5, l] != 0.0
+            v = W[1, l]
+            vn, lo, hi, exact = _besinger_halley_at(p, e, F[e, l], v, W[2, l], W[3, l])
+            done = exact or abs(vn - v) <= W[4, l]
+            go = a and not done
+            W[0, l] = (v if exact else vn) if (a and done) else W[0, l]
+            W[1, l] = vn if go else v
+            W[2, l] = lo if a else W[2, l]
+            W[3, l] = hi if a else W[3, l]
+            W[5, l] = 1.0 if go else 0.0
+            nact += 1 if go else 0
+    for l in range(LANES):
+        vd = W[1, l] if W[5, l] != 0.0 else W[0, l]  # still going after the last iteration
+        DS[l, o] = V[e, l] - vd
 
 
 @njit(cache=True, fastmath=False)
@@ -992,7 +1072,7 @@ register(registry.ModelSpec(
     "Besinger: nonlinear series spring and asymmetric damper (Besinger, Cebon & Cole 1995)",
     examples=lambda: [BesingerDamper(Cc=5e3, Ce=2.4e4, Cb=6e3, vlim=0.15, alpha=0.03, k1=1e6,
                                      k2=1e10)],
-    sample=_sample_besinger))
+    sample=_sample_besinger, lanes=besinger_lanes_at))
 register(registry.ModelSpec(
     "damper", "bouc_wen", BoucWenDamper, bouc_wen_kernel_at,
     (Param("k", "N/m", "stiffness of the hysteretic part"),

@@ -3,7 +3,8 @@
 :func:`element_eval_at` ``(kind, p, e, x, v, s, o, ds) -> F`` calls the kernel of the model whose
 code is ``kind`` (:mod:`truckdyn.components.registry`). numba cannot branch over a list of
 functions known only at import time, so the dispatch is written as Python source from the
-registry (one ``if kind == <code>: return <kernel>(...)`` per model, inlined into the callers),
+registry (one ``if kind == <code>: return <kernel>(...)`` per model, inlined into the callers;
+and :func:`element_lanes`, the same over the lanes of a batch, :mod:`truckdyn.solve.lanes`),
 saved under :func:`truckdyn._jitcache.cache_dir` with the hash of the component sources in its
 name, and imported from there, so numba caches it like any module and a changed or added model
 gives a new file. Adding a model therefore never means editing this module or the engine.
@@ -28,10 +29,14 @@ def source() -> str:
     """The source of the dispatch module for the models registered now."""
     specs = registry.models()
     lines = [_HEADER.rstrip(), f"# component sources: {_jitcache.digest()}",
-             "import numpy as np", "from numba import njit", ""]
+             "import numpy as np", "from numba import njit",
+             "from truckdyn.components.base import LANES", ""]
     for i, s in enumerate(specs):
         mod, fn = s.kernel_path
         lines.append(f"from {mod} import {fn} as _k{i}  # {s.family} {s.name!r}")
+        if s.lanes_path is not None:
+            mod, fn = s.lanes_path
+            lines.append(f"from {mod} import {fn} as _l{i}")
     lines += ["", "", "@njit(cache=True, inline='always')",
               "def element_eval_at(kind, p, e, x, v, s, o, ds):",
               '    """Force of element ``e`` of kernel code ``kind`` (generated)."""']
@@ -39,7 +44,20 @@ def source() -> str:
         lines.append(f"    if kind == {s.kind}:")
         lines.append(f"        return _k{i}(p, e, x, v, s, o, ds)")
     lines += ["    # unknown code: NaN makes the engine stop with a clear 'diverged' error",
-              "    return np.nan", ""]
+              "    return np.nan", "", "",
+              "@njit(cache=True, inline='always')",
+              "def element_lanes(kind, p, e, X, V, S, o, DS, F, W):",
+              '    """Forces ``F[e, :]`` of element ``e`` in the ``L`` lanes of a batch '
+              '(generated)."""']
+    for i, s in enumerate(specs):
+        lines.append(f"    if kind == {s.kind}:")
+        if s.lanes_path is not None:
+            lines.append(f"        _l{i}(p, e, X, V, S, o, DS, F, W)")
+        else:
+            lines += ["        for l in range(LANES):",
+                      f"            F[e, l] = _k{i}(p, e, X[e, l], V[e, l], S[l], o, DS[l])"]
+        lines.append("        return")
+    lines += ["    for l in range(LANES):", "        F[e, l] = np.nan", ""]
     return "\n".join(lines)
 
 
@@ -62,5 +80,6 @@ def _load() -> ModuleType:
 
 _module = _load()
 element_eval_at = _module.element_eval_at
+element_lanes = _module.element_lanes
 
-__all__ = ["element_eval_at", "source"]
+__all__ = ["element_eval_at", "element_lanes", "source"]

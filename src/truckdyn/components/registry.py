@@ -11,7 +11,8 @@ about a model:
 * the **named slots** of its packed row (:meth:`ModelSpec.slot`: no magic indices outside the
   model's own module);
 * its compiled **kernel** (one signature for all: ``kernel(p, e, x, v, s, o, ds) -> F``),
-  dispatched by the generated :mod:`truckdyn.components.dispatch`;
+  dispatched by the generated :mod:`truckdyn.components.dispatch`, and, where the kernel
+  iterates, its form for the lanes of a batch (``lanes``: the same arithmetic across lanes);
 * examples and a sampler of operating points, with which the test suite checks every registered
   model automatically (kernel against reference, linearisation against finite differences,
   time constant against the explicit integrator's stability, round trip through a file).
@@ -94,6 +95,10 @@ class ModelSpec:
     sample: Callable[[np.random.Generator, Any], tuple[float, float, np.ndarray]] | None = None
     #: build the element from parsed keyword arguments (default: ``cls(**kw)``)
     build: Callable[[dict[str, Any]], Any] | None = None
+    #: the kernel's form for the lanes of a batch (``lanes(p, e, X, V, S, o, ns, DS, F, W,
+    #: L)``, :mod:`truckdyn.solve.lanes`), for a kernel whose loop or early returns keep a
+    #: compiler from running it across lanes as it stands; default: ``kernel`` lane by lane
+    lanes: Callable[..., None] | None = None
 
     @property
     def kind(self) -> int:
@@ -107,6 +112,13 @@ class ModelSpec:
     def kernel_path(self) -> tuple[str, str]:
         """``(module, function name)`` of the compiled kernel."""
         return self.kernel.py_func.__module__, self.kernel.py_func.__name__  # type: ignore
+
+    @property
+    def lanes_path(self) -> tuple[str, str] | None:
+        """``(module, function name)`` of the kernel's lane form, if it has one."""
+        if self.lanes is None:
+            return None
+        return self.lanes.py_func.__module__, self.lanes.py_func.__name__  # type: ignore
 
     def slot(self, name: str) -> int:
         """Index of the named slot of the packed row."""

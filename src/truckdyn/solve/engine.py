@@ -48,7 +48,7 @@ import numpy as np
 from numba import njit
 
 from truckdyn import _jitcache
-from truckdyn.components.base import MAXSTATE
+from truckdyn.components.base import KERNEL_FASTMATH, MAXSTATE
 from truckdyn.components.kernels import NO_NRT, element_eval_at
 from truckdyn.control.kernels import ControlData, continuous_commands, sampled_commands
 from truckdyn.solve.etd import ModalStep, StiffStep, no_modal_step, phi123, stiff_step
@@ -57,11 +57,12 @@ from truckdyn.structure.kernels import foundation_forces, shapes_at
 
 _jitcache.refresh(__file__)
 
-#: LLVM fast-math flags of the engine loops: contraction (FMA) and no signed zeros; no
-#: reassociation, which let LLVM turn every short kinematic sum (2-6 terms) into AVX-512
-#: gathers with a horizontal add, slower than the scalar sums (measured: the trucks 2-10 %
-#: faster without, BENCHMARKS.md); no 'nnan'/'ninf', so the divergence check stays exact
-FASTMATH = {"contract", "nsz", "arcp"}
+#: LLVM fast-math flags of the engine loops (the element kernels' own,
+#: :data:`~truckdyn.components.base.KERNEL_FASTMATH`): contraction (FMA), no signed zeros and
+#: reciprocals; no reassociation, which let LLVM turn every short kinematic sum (2-6 terms) into
+#: AVX-512 gathers with a horizontal add, slower than the scalar sums (measured: the trucks
+#: 2-10 % faster without, BENCHMARKS.md); no 'nnan'/'ninf', so the divergence check stays exact
+FASTMATH = KERNEL_FASTMATH
 
 #: The right-hand side is compiled without numba's reference-counting runtime (NRT,
 #: :data:`~truckdyn.components.kernels.NO_NRT`): it allocates nothing, and with the runtime on,

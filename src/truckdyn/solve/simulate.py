@@ -313,6 +313,59 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     dataset (``as_record``: :class:`~truckdyn.solve.record.RunRecord`) per vehicle, each with
     the structures' outputs. See :func:`simulate` for the other arguments.
     """
+    pr = _prepare(runs, profile, duration, distance, dt, output_dt, check_dt, output_dtype,
+                  structure, scheme)
+    return _datasets(pr, _integrate(pr), seed, as_record)
+
+
+def _integrate(pr: _Prepared) -> engine.Outputs:
+    """The engine's outputs of a prepared run (:class:`ConvergenceError` if it diverges)."""
+    out = engine.make_outputs(pr.nrec, pr.n, pr.ne, pr.nc, int(pr.sd.omega.shape[0]),
+                              pr.output_dtype, int(pr.ctl.el.shape[0]))
+    engine.integrate(pr.vm, pr.ctl, pr.rd, pr.sd, pr.ms, pr.xs, pr.nstate, pr.s_init, pr.dt,
+                     pr.nsteps, pr.rec_every, np.zeros(pr.n), np.zeros(pr.n), out)
+    if out.status[0] != engine.OK:
+        raise _diverged(pr.models, out.status, pr.dt)
+    return out
+
+
+@dataclass
+class _Prepared:
+    """A run made ready for the engine (:func:`_prepare`): its arguments checked, the road rows
+    under its tyres, the vehicles' travel and the engine's arrays."""
+
+    runs: list[VehicleRun]
+    models: list[VehicleModel]
+    structures: list[Any]
+    speeds: list[tuple[float | None, Any]]
+    dt: float
+    nsteps: int
+    rec_every: int
+    nrec: int
+    scheme: str
+    output_dtype: str
+    profile: Any
+    run_profile: Any
+    prof_rows: np.ndarray
+    pos_all: np.ndarray
+    offs_list: list[np.ndarray]
+    vm: engine.EngineModel
+    nstate: int
+    s_init: np.ndarray
+    n: int
+    ne: int
+    nc: int
+    sd: Any
+    ms: Any
+    ctl: Any
+    rd: engine.RoadData
+    xs: Any
+
+
+def _prepare(runs: Sequence[VehicleRun], profile: Any, duration: float | None,
+             distance: float | None, dt: float, output_dt: float | None, check_dt: bool,
+             output_dtype: str, structure: Any, scheme: str) -> _Prepared:
+    """Everything of :func:`simulate_vehicles` up to the engine call."""
     from truckdyn.solve.stiff import check_scheme
 
     scheme = check_scheme(scheme)
@@ -437,8 +490,6 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     from truckdyn.control.pack import control_data
 
     ctl = control_data(models, float(dt))
-    out = engine.make_outputs(nrec, n, ne, len(contacts), int(sd.omega.shape[0]),
-                              output_dtype, int(ctl.el.shape[0]))
     veh = np.concatenate([np.full(len(m.contacts), i, dtype=np.int64)
                           for i, m in enumerate(models)])
     lat = np.concatenate([np.array([r.lateral + c.lateral for c in r.model.contacts])
@@ -450,17 +501,34 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
     from truckdyn.solve.stiff import stiff_data
 
     xs = stiff_data(models, float(dt), scheme)
-    engine.integrate(vm, ctl, rd, sd, ms, xs, nstate, s_init, float(dt), int(nsteps),
-                     int(rec_every), np.zeros(n), np.zeros(n), out)
-    status = out.status
-    if status[0] != engine.OK:
-        t_bad = status[1] * dt
-        k = int(status[2])
-        names = [f"element {e.name}" for m in models for e in m.elements] + [
-            f"coordinate {d}" for m in models for d in m.dofs]
-        what = names[k] if 0 <= k < len(names) else "a structure's modal coordinate"
-        raise ConvergenceError(f"simulation diverged at t = {t_bad:.4g} s (first at {what}); "
-                               f"try a smaller dt than {dt:g} s")
+    return _Prepared(runs=list(runs), models=models, structures=structures, speeds=speeds,
+                     dt=float(dt), nsteps=int(nsteps), rec_every=int(rec_every), nrec=nrec,
+                     scheme=scheme, output_dtype=output_dtype, profile=profile,
+                     run_profile=run_profile, prof_rows=prof_rows, pos_all=pos_all,
+                     offs_list=offs_list, vm=vm, nstate=nstate, s_init=s_init, n=n, ne=ne,
+                     nc=len(contacts), sd=sd, ms=ms, ctl=ctl, rd=rd, xs=xs)
+
+
+def _diverged(models: Sequence[VehicleModel], status: np.ndarray, dt: float
+              ) -> ConvergenceError:
+    """The error of a run whose engine status is not OK (``[code, step, element]``)."""
+    t_bad = status[1] * dt
+    k = int(status[2])
+    names = [f"element {e.name}" for m in models for e in m.elements] + [
+        f"coordinate {d}" for m in models for d in m.dofs]
+    what = names[k] if 0 <= k < len(names) else "a structure's modal coordinate"
+    return ConvergenceError(f"simulation diverged at t = {t_bad:.4g} s (first at {what}); "
+                            f"try a smaller dt than {dt:g} s")
+
+
+def _datasets(pr: _Prepared, out: engine.Outputs, seed: int | None, as_record: bool
+              ) -> list[xr.Dataset] | list[RunRecord]:
+    """The labelled results of a prepared run from the engine's outputs ``out``."""
+    runs, structures, speeds, dt, rec_every = pr.runs, pr.structures, pr.speeds, pr.dt, \
+        pr.rec_every
+    nrec, output_dtype, scheme, profile = pr.nrec, pr.output_dtype, pr.scheme, pr.profile
+    run_profile, prof_rows, pos_all, offs_list = pr.run_profile, pr.prof_rows, pr.pos_all, \
+        pr.offs_list
     t = np.arange(nrec) * (rec_every * dt)
     struct_vars = _structure_vars(structures, out.eta, output_dtype)
     # the crawling reference of the mid-spans: every vehicle's static loads at its positions
@@ -504,6 +572,136 @@ def simulate_vehicles(runs: Sequence[VehicleRun], profile: Any, duration: float 
         datasets.append(rec if as_record else rec.to_dataset())
         jq, je, jc = jq + nq, je + nel, jc + ncn
     return datasets
+
+
+def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequence[float],
+                   duration: float, dt: float = 1e-3, output_dt: float | None = None,
+                   check_dt: bool = True, seeds: Sequence[int | None] | None = None,
+                   output_dtype: str = "float64", as_record: bool = False,
+                   errors: str = "raise") -> list[xr.Dataset] | list[RunRecord] | list[Any]:
+    """Runs of one vehicle, each on its own road at its own speed, integrated
+    :data:`~truckdyn.components.base.LANES` at a time in one compiled call
+    (:mod:`truckdyn.solve.lanes`).
+
+    Run ``i`` is ``simulate(model, profiles[i], speeds[i], duration=duration, dt=dt, ...,
+    seed=seeds[i])`` (RK4, no structures) and gives the same bits, about twice as fast
+    (BENCHMARKS.md). Runs of the same length and road grid share batches; a batch that is not
+    full is filled up with copies of its last run (not recorded), and runs that would fill
+    less than half a batch (:data:`~truckdyn.solve.lanes.MIN_LANES`), runs of a model with
+    controllers and runs whose histories would make a batch hold more than
+    :data:`~truckdyn.solve.lanes.LANE_MEMORY` go one per call. ``check_dt`` checks the step
+    once (the model is the same). ``errors="return"`` puts a run's error
+    (:class:`~truckdyn.errors.TruckdynError`: bad input, a diverged run) in its place in the
+    list instead of raising it, so that the other runs' results are kept.
+    """
+    from truckdyn.components.base import LANES
+    from truckdyn.errors import TruckdynError
+    from truckdyn.solve.lanes import (
+        LANE_MEMORY,
+        MIN_LANES,
+        integrate_lanes,
+        lane_record_bytes,
+        lanes_supported,
+        make_lane_outputs,
+    )
+
+    if errors not in ("raise", "return"):
+        raise InputError(f"errors: 'raise' or 'return', got {errors!r}")
+    if len(profiles) != len(speeds):
+        raise InputError(f"profiles and speeds: {len(profiles)} roads for {len(speeds)} speeds")
+    seeds = [None] * len(speeds) if seeds is None else list(seeds)
+    results: list[Any] = [None] * len(speeds)
+
+    def failed(i: int, exc: TruckdynError) -> None:
+        if errors == "raise":
+            raise exc
+        results[i] = exc
+
+    preps: list[tuple[int, _Prepared]] = []
+    for i, (prof, u) in enumerate(zip(profiles, speeds, strict=True)):
+        try:
+            preps.append((i, _prepare([VehicleRun(model, u)], prof, duration, None, dt,
+                                      output_dt, check_dt and not preps, output_dtype, None,
+                                      "rk4")))
+        except TruckdynError as exc:
+            failed(i, exc)
+    if not preps:
+        return results
+    first = preps[0][1]
+    single: list[tuple[int, _Prepared]] = []
+    batches: list[list[tuple[int, _Prepared]]] = []
+    if lanes_supported(first.vm, int(first.ctl.el.shape[0]), 0, first.xs.on != 0):
+        groups: dict[tuple[Any, ...], list[tuple[int, _Prepared]]] = {}
+        for ip in preps:  # runs of the same length and road grid share a batch
+            if _same_model(ip[1], first):
+                groups.setdefault(_grid(ip[1]), []).append(ip)
+            else:
+                single.append(ip)
+        size = min(LANES, LANE_MEMORY // max(1, lane_record_bytes(
+            first.nrec, first.n, first.ne, first.nc, first.output_dtype)))
+        for g in groups.values():
+            for k in range(0, len(g), max(1, size)):
+                part = g[k:k + size]
+                if len(part) >= MIN_LANES:
+                    batches.append(part)
+                else:  # a batch less than half full costs more than its runs one per call
+                    single.extend(part)
+    else:
+        single = preps
+    for chunk in batches:
+        first = chunk[0][1]
+        rd = _lane_road([p for _, p in chunk] + [chunk[-1][1]] * (LANES - len(chunk)))
+        lo = make_lane_outputs(first.nrec, first.n, first.ne, first.nc, first.output_dtype,
+                               len(chunk))
+        status = integrate_lanes(first.vm, rd, first.nstate, first.s_init, first.dt,
+                                 first.nsteps, first.rec_every, lo)
+        rest = engine.make_outputs(first.nrec, 0, 0, 0, 0, first.output_dtype, 0)
+        for ln, (i, pr) in enumerate(chunk):
+            if status[ln, 0] != engine.OK:
+                failed(i, _diverged(pr.models, status[ln], pr.dt))
+                continue
+            lane = rest._replace(q=lo.q[ln], qd=lo.qd[ln], qdd=lo.qdd[ln], x=lo.x[ln],
+                                 f=lo.f[ln], r=lo.r[ln])
+            results[i] = _datasets(pr, lane, seeds[i], as_record)[0]
+    for i, pr in single:
+        try:
+            results[i] = _datasets(pr, _integrate(pr), seeds[i], as_record)[0]
+        except TruckdynError as exc:
+            failed(i, exc)
+    return results
+
+
+def _grid(a: _Prepared) -> tuple[Any, ...]:
+    """What the lanes of one batch share besides the vehicle: steps, record and road grid."""
+    return a.nsteps, a.rec_every, a.dt, a.rd.px0, a.rd.pdx, a.output_dtype
+
+
+def _same_model(a: _Prepared, b: _Prepared) -> bool:
+    """Whether two prepared single runs have the same engine model and initial states."""
+    return np.array_equal(a.s_init, b.s_init) and all(
+        np.array_equal(u, w) for u, w in zip(a.vm, b.vm, strict=True))
+
+
+def _lane_road(preps: Sequence[_Prepared]) -> engine.RoadData:
+    """The road data of prepared single runs as the lanes of one batch: their rows one lane
+    after the other (a shorter row continued by its last value, where no run reads: each rolls
+    within its own rows), their travel as the lanes' vehicles."""
+    width = max(p.rd.prof.shape[1] for p in preps)
+    prof = np.empty((sum(p.rd.prof.shape[0] for p in preps), width))
+    o = 0
+    for p in preps:
+        r = p.rd.prof
+        prof[o:o + r.shape[0], :r.shape[1]] = r
+        prof[o:o + r.shape[0], r.shape[1]:] = r[:, -1:]
+        o += r.shape[0]
+    nc = preps[0].rd.offs.shape[0]
+    return engine.RoadData(
+        prof=prof, px0=preps[0].rd.px0, pdx=preps[0].rd.pdx,
+        offs=np.ascontiguousarray(np.concatenate([p.rd.offs for p in preps])),
+        pos=np.ascontiguousarray(np.concatenate([p.rd.pos for p in preps])),
+        spd=np.ascontiguousarray(np.concatenate([p.rd.spd for p in preps])),
+        veh=np.repeat(np.arange(len(preps), dtype=np.int64), nc),
+        lat=np.ascontiguousarray(np.concatenate([p.rd.lat for p in preps])))
 
 
 def _stack(models: Sequence[VehicleModel]) -> tuple[engine.EngineModel, int, np.ndarray]:

@@ -1,0 +1,307 @@
+"""Several runs of one vehicle in one compiled call: the lanes of a batch.
+
+A study integrates many scenarios of the same vehicle (own road, own speed); their equations
+are the same but for the road under the tyres and the vehicle's travel. :func:`integrate_lanes`
+integrates ``L`` of them side by side: every coordinate, element deflection, force and state
+holds the ``L`` lanes next to each other (``(row, lane)``), and every step of the engine
+(:mod:`truckdyn.solve.engine`: the kinematic rows ``g_e``, the element kernels, the rows of
+``H = M^-1 G^T``, RK4's stages and update) is a loop over the lanes, so that the compiler runs
+the lanes in vector registers. The element kernels run across the lanes through the generated
+:func:`~truckdyn.components.dispatch.element_lanes` (each kernel lane by lane, with its
+branches as masked blends; the Besinger damper's iterated inverse in its lane form,
+:func:`~truckdyn.components.dampers.besinger_lanes_at`, which masks the lanes that have
+converged).
+
+Each lane does the arithmetic of its single run, operation for operation and in the same
+order, with the same fast-math flags (:data:`~truckdyn.components.base.KERNEL_FASTMATH`): the
+histories are the same bits as :func:`truckdyn.solve.engine.integrate` gives for that run
+(tested). What a batch does not have: controllers (their commands are written into the shared
+parameter table), structures (the lanes would load one bridge), the exponential scheme and
+parameters that differ between the lanes (:func:`lanes_supported`); such runs go one per call.
+
+A lane whose run diverges is stopped at the recorded step where the engine would stop it
+(its ``status`` row, ``[code, step, element]`` as :func:`~truckdyn.solve.engine.integrate`
+writes it) and held at rest from there, so that it costs the others nothing.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from truckdyn import _jitcache
+from truckdyn.components.base import LANES, MAXSTATE
+from truckdyn.components.dispatch import element_lanes
+from truckdyn.components.kernels import NO_NRT
+from truckdyn.solve.engine import DIVERGED, FASTMATH, OK, EngineModel, RoadData, _road
+
+_jitcache.refresh(__file__)
+
+#: fewest runs worth a batch: every lane costs its arithmetic, a filled-up one too, and a
+#: batch runs its lanes about twice as fast as one per call (BENCHMARKS.md)
+MIN_LANES = LANES // 2
+
+#: most memory (bytes) the recorded histories of one batch may take: its lanes hold at once
+#: what one-per-call runs hold one after the other
+LANE_MEMORY = 512 * 2**20
+
+#: Numba options of the lane loops: the numpy error model (a division by zero gives inf or NaN,
+#: no exception branch), so that the loops over the lanes have no branch out; masked lanes may
+#: divide by zero, and their results are discarded
+_OPTIONS = {"error_model": "numpy", **NO_NRT}
+
+
+class LaneOutputs(NamedTuple):
+    """Recorded histories of the lanes: lane ``l``'s ``q`` is ``q[l]``, ``(nrec, n)``, as
+    :class:`~truckdyn.solve.engine.Outputs` holds one run's (each lane's block contiguous)."""
+
+    q: np.ndarray  # (LANES, nrec, n)
+    qd: np.ndarray
+    qdd: np.ndarray
+    x: np.ndarray  # (LANES, nrec, ne)
+    f: np.ndarray
+    r: np.ndarray  # (LANES, nrec, nc)
+
+
+def lane_record_bytes(nrec: int, n: int, ne: int, nc: int, dtype: str = "float64") -> int:
+    """Bytes of one lane's recorded histories (:class:`LaneOutputs`)."""
+    return nrec * (3 * n + 2 * ne + nc) * np.dtype(dtype).itemsize
+
+
+def make_lane_outputs(nrec: int, n: int, ne: int, nc: int, dtype: str = "float64",
+                      lanes: int = LANES) -> LaneOutputs:
+    """Zeroed :class:`LaneOutputs` of the first ``lanes`` lanes (the others, filling up a
+    batch, are not recorded), carved out of one block (as
+    :func:`~truckdyn.solve.engine.make_outputs` does, for its page faults)."""
+    shapes = ((n,), (n,), (n,), (ne,), (ne,), (nc,))
+    block = np.zeros(lanes * nrec * sum(w for (w,) in shapes), np.dtype(dtype))
+    parts = []
+    o = 0
+    for (w,) in shapes:
+        size = lanes * nrec * w
+        parts.append(block[o:o + size].reshape(lanes, nrec, w))
+        o += size
+    return LaneOutputs(*parts)
+
+
+def lanes_supported(vm: EngineModel, n_actuators: int, n_modes: int, exponential: bool) -> bool:
+    """Whether runs of the engine model ``vm`` can go in lanes (see the module docstring)."""
+    return n_actuators == 0 and n_modes == 0 and not exponential and vm.kind.shape[0] > 0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **_OPTIONS)
+def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, hk: int, vm: EngineModel,
+               rd: RoadData, zk: np.ndarray, zr: np.ndarray, zrd: np.ndarray,
+               ak: np.ndarray, dk: np.ndarray, xe: np.ndarray, ve: np.ndarray, fe: np.ndarray,
+               sa: np.ndarray, sb: np.ndarray, w: np.ndarray) -> None:
+    """The engine's right-hand side (:func:`truckdyn.solve.engine._rhs` on rigid road, no
+    controllers) for every lane: rates ``ak`` (accelerations) and ``dk`` (states)."""
+    n = qt.shape[0] - 1
+    ne = vm.kind.shape[0]
+    nc = zr.shape[0]
+    if zk[0] != hk:  # stages 2 and 3 share their half step, stage 4 is the next stage 1
+        zk[0] = hk
+        for c in range(nc):
+            for ln in range(LANES):
+                z, zd = _road(ln * nc + c, hk, rd)
+                zr[c, ln] = z
+                zrd[c, ln] = zd
+    for e in range(ne):
+        x0 = vm.x0[e]
+        for ln in range(LANES):
+            xe[e, ln] = x0
+            ve[e, ln] = 0.0
+        for k in range(vm.g_n[e]):
+            c = vm.g_val[e, k]
+            j = np.uint64(vm.g_idx[e, k])
+            for ln in range(LANES):
+                xe[e, ln] += c * qt[j, ln]
+                ve[e, ln] += c * vk[j, ln]
+        r = vm.rin[e]
+        if r >= 0:
+            for ln in range(LANES):
+                xe[e, ln] -= zr[r, ln]
+                ve[e, ln] -= zrd[r, ln]
+    for e in range(ne):
+        element_lanes(vm.kind[e], vm.par, e, xe, ve, stt, vm.soff[e], dk, fe, w)
+    for i in range(n):
+        t0 = np.uint64(vm.hr_ptr[i])
+        t1 = np.uint64(vm.hr_ptr[i + 1])
+        a0 = vm.a0[i]
+        for ln in range(LANES):
+            sa[ln] = a0
+            sb[ln] = 0.0
+        t = t0
+        while t + np.uint64(1) < t1:  # the engine's two chains, lane by lane
+            h0 = vm.hr_v[t]
+            e0 = np.uint64(vm.hr_e[t])
+            h1 = vm.hr_v[t + np.uint64(1)]
+            e1 = np.uint64(vm.hr_e[t + np.uint64(1)])
+            for ln in range(LANES):
+                sa[ln] -= h0 * fe[e0, ln]
+                sb[ln] -= h1 * fe[e1, ln]
+            t += np.uint64(2)
+        if t < t1:
+            h0 = vm.hr_v[t]
+            e0 = np.uint64(vm.hr_e[t])
+            for ln in range(LANES):
+                sa[ln] -= h0 * fe[e0, ln]
+        for ln in range(LANES):
+            ak[i, ln] = sa[ln] + sb[ln]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **_OPTIONS)
+def _rest(ln: int, n: int, nstate: int, nsp: int, s_init: np.ndarray, q: np.ndarray,
+          qd: np.ndarray, st: np.ndarray, stt: np.ndarray, vs: np.ndarray, acc: np.ndarray,
+          dst: np.ndarray) -> None:
+    """Lane ``ln`` back at rest in static equilibrium, with the rates of the step's first stage
+    (a stopped lane's non-finite numbers would cost the others the inverse laws' longest
+    iterations)."""
+    for j in range(n + 1):
+        q[j, ln] = 0.0
+        qd[j, ln] = 0.0
+        vs[0, j, ln] = 0.0
+        acc[0, j, ln] = 0.0
+    for j in range(nsp):
+        s0 = s_init[j] if j < nstate else 0.0
+        st[ln, j] = s0
+        stt[ln, j] = s0
+        dst[0, ln, j] = 0.0
+
+
+#: RK4's stage offsets (the engine's)
+_C = (0.0, 0.5, 0.5, 1.0)
+
+
+@njit(cache=True, fastmath=FASTMATH, **_OPTIONS)
+def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np.ndarray,
+                dt: float, nsteps: int, rec_every: int, q: np.ndarray, qd: np.ndarray,
+                st: np.ndarray, qt: np.ndarray, vs: np.ndarray, acc: np.ndarray,
+                stt: np.ndarray, dst: np.ndarray, xe: np.ndarray, ve: np.ndarray,
+                fe: np.ndarray, zr: np.ndarray, zrd: np.ndarray, zk: np.ndarray,
+                sa: np.ndarray, sb: np.ndarray, w: np.ndarray, alive: np.ndarray,
+                out: LaneOutputs, status: np.ndarray) -> None:
+    """The step loop of :func:`integrate_lanes` (the engine's, RK4, for every lane)."""
+    n = q.shape[0] - 1
+    ne = vm.kind.shape[0]
+    nc = zr.shape[0]
+    h = dt
+    rec = 0
+    to_rec = 0
+    for ln in range(LANES):
+        status[ln, 0] = OK
+        status[ln, 1] = -1
+        status[ln, 2] = -1
+    for step in range(nsteps + 1):
+        for k in range(4):
+            hk = 2 * step + (k + 1) // 2
+            if k == 0:
+                for j in range(n + 1):
+                    for ln in range(LANES):
+                        qt[j, ln] = q[j, ln]
+                        vs[0, j, ln] = qd[j, ln]
+                for ln in range(LANES):
+                    for j in range(nsp):
+                        stt[ln, j] = st[ln, j]
+            else:
+                c = _C[k] * h
+                for j in range(n):
+                    for ln in range(LANES):
+                        qt[j, ln] = q[j, ln] + c * vs[k - 1, j, ln]
+                        vs[k, j, ln] = qd[j, ln] + c * acc[k - 1, j, ln]
+                for ln in range(LANES):
+                    for j in range(nstate):
+                        stt[ln, j] = st[ln, j] + c * dst[k - 1, ln, j]
+            _rhs_lanes(qt, vs[k], stt, hk, vm, rd, zk, zr, zrd, acc[k], dst[k], xe, ve,
+                       fe, sa, sb, w)
+            if k == 0 and to_rec == 0:
+                for ln in range(LANES):
+                    if alive[ln] != 0:
+                        bad = -1
+                        for e in range(ne):
+                            if not np.isfinite(fe[e, ln]):
+                                bad = e
+                                break
+                        for j in range(n):
+                            if not (abs(q[j, ln]) < 10.0 and abs(qd[j, ln]) < 1e3):
+                                if bad < 0:
+                                    bad = ne + j
+                                break
+                        if bad >= 0:  # stopped where the engine stops
+                            status[ln, 0] = DIVERGED
+                            status[ln, 1] = step
+                            status[ln, 2] = bad
+                            alive[ln] = 0
+                    if alive[ln] == 0:  # a stopped lane: at rest again at every record
+                        _rest(ln, n, nstate, nsp, s_init, q, qd, st, stt, vs, acc, dst)
+                for ln in range(out.q.shape[0]):  # the lanes recorded
+                    for j in range(n):
+                        out.q[ln, rec, j] = q[j, ln]
+                        out.qd[ln, rec, j] = qd[j, ln]
+                        out.qdd[ln, rec, j] = acc[0, j, ln]
+                    for e in range(ne):
+                        out.x[ln, rec, e] = xe[e, ln]
+                        out.f[ln, rec, e] = fe[e, ln]
+                    for i in range(nc):
+                        out.r[ln, rec, i] = zr[i, ln]
+                rec += 1
+                to_rec = rec_every
+            if step == nsteps:
+                return
+        to_rec -= 1
+        for j in range(n):
+            for ln in range(LANES):
+                q[j, ln] += h / 6.0 * (vs[0, j, ln] + 2.0 * vs[1, j, ln] + 2.0 * vs[2, j, ln]
+                                       + vs[3, j, ln])
+                qd[j, ln] += h / 6.0 * (acc[0, j, ln] + 2.0 * acc[1, j, ln]
+                                        + 2.0 * acc[2, j, ln] + acc[3, j, ln])
+        for ln in range(LANES):
+            for j in range(nstate):
+                st[ln, j] += h / 6.0 * (dst[0, ln, j] + 2.0 * dst[1, ln, j] + 2.0 * dst[2, ln, j]
+                                        + dst[3, ln, j])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarray,
+                     dt: float, nsteps: int, rec_every: int, out: LaneOutputs,
+                     status: np.ndarray) -> None:
+    n = vm.a0.shape[0]
+    ne = vm.kind.shape[0]
+    nc = rd.offs.shape[0] // LANES
+    nsp = nstate + MAXSTATE  # each lane's states and the padding every element may see
+    q = np.zeros((n + 1, LANES))
+    qd = np.zeros((n + 1, LANES))
+    st = np.zeros((LANES, nsp))
+    for ln in range(LANES):
+        for j in range(nstate):
+            st[ln, j] = s_init[j]
+    _lane_steps(vm, rd, nstate, nsp, s_init, dt, nsteps, rec_every, q, qd, st,
+                np.zeros((n + 1, LANES)), np.zeros((4, n + 1, LANES)),
+                np.zeros((4, n + 1, LANES)), np.zeros((LANES, nsp)),
+                np.zeros((4, LANES, nsp)), np.zeros((ne, LANES)), np.zeros((ne, LANES)),
+                np.zeros((ne, LANES)), np.zeros((nc, LANES)), np.zeros((nc, LANES)),
+                np.full(1, -1, np.int64), np.zeros(LANES), np.zeros(LANES),
+                np.zeros((6, LANES)), np.ones(LANES, np.int64), out, status)
+
+
+def integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarray, dt: float,
+                    nsteps: int, rec_every: int, out: LaneOutputs) -> np.ndarray:
+    """Integrate :data:`~truckdyn.components.base.LANES` runs of the vehicle ``vm`` (one
+    vehicle, at rest in static equilibrium at the start: ``q = 0``, states ``s_init``) by RK4
+    at the step ``dt``; ``rd`` holds the lanes as the vehicles of a run: its rows
+    ``l nc .. (l + 1) nc`` are the road under lane ``l``'s ``nc`` contacts, ``rd.veh`` their
+    lane, ``rd.pos``, ``rd.spd`` the lanes' travel. ``out`` (:func:`make_lane_outputs`) is
+    filled lane by lane as :func:`~truckdyn.solve.engine.integrate` fills a run's outputs.
+    Returns each lane's status ``[code, step, element]`` (``(LANES, 3)``)."""
+    if rd.offs.shape[0] % LANES or rd.pos.shape[0] != LANES:
+        raise ValueError("integrate_lanes: the road rows are not lanes x contacts")
+    status = np.zeros((LANES, 3), dtype=np.int64)
+    _integrate_lanes(vm, rd, nstate, s_init, float(dt), int(nsteps), int(rec_every), out,
+                     status)
+    return status
+
+
+__all__ = ["LANE_MEMORY", "MIN_LANES", "LaneOutputs", "integrate_lanes", "lane_record_bytes",
+           "lanes_supported", "make_lane_outputs"]
