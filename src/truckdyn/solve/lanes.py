@@ -33,7 +33,7 @@ from numba import njit
 
 from truckdyn import _jitcache
 from truckdyn.components.base import LANES, MAXSTATE
-from truckdyn.components.dispatch import element_lanes
+from truckdyn.components.dispatch import element_eval_at, element_lanes
 from truckdyn.components.kernels import NO_NRT
 from truckdyn.solve.engine import DIVERGED, FASTMATH, OK, EngineModel, RoadData, _road
 
@@ -286,6 +286,41 @@ def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndar
                 np.zeros((6, LANES)), np.ones(LANES, np.int64), out, status)
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _lanes_and_singles(kind: int, p: np.ndarray, x: np.ndarray, v: np.ndarray, s: np.ndarray,
+                       f: np.ndarray, ds: np.ndarray, f1: np.ndarray, ds1: np.ndarray) -> None:
+    xe = np.empty((1, LANES))
+    ve = np.empty((1, LANES))
+    fe = np.empty((1, LANES))
+    st = np.zeros((LANES, MAXSTATE))
+    for ln in range(LANES):
+        xe[0, ln] = x[ln]
+        ve[0, ln] = v[ln]
+        for j in range(MAXSTATE):
+            st[ln, j] = s[ln, j]
+    element_lanes(kind, p, 0, xe, ve, st, 0, ds, fe, np.zeros((6, LANES)))
+    for ln in range(LANES):
+        f[ln] = fe[0, ln]
+        f1[ln] = element_eval_at(kind, p, 0, x[ln], v[ln], st[ln], 0, ds1[ln])
+
+
+def lanes_and_singles(kind: int, row: np.ndarray, x: np.ndarray, v: np.ndarray, s: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """An element model's lane form against its kernel: ``(f, ds, f1, ds1)``, the forces and
+    state rates of the packed ``row`` at the :data:`~truckdyn.components.base.LANES` points
+    ``x[l], v[l], s[l, :MAXSTATE]`` from :func:`~truckdyn.components.dispatch.element_lanes`
+    and, point by point, from :func:`~truckdyn.components.dispatch.element_eval_at`, both
+    compiled as the engines compile them (a model's lane form must give its kernel's bits)."""
+    f = np.zeros(LANES)
+    f1 = np.zeros(LANES)
+    ds = np.zeros((LANES, MAXSTATE))
+    ds1 = np.zeros((LANES, MAXSTATE))
+    _lanes_and_singles(int(kind), np.ascontiguousarray(row, dtype=float).reshape(1, -1),
+                       np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v, dtype=float),
+                       np.ascontiguousarray(s, dtype=float), f, ds, f1, ds1)
+    return f, ds, f1, ds1
+
+
 def integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarray, dt: float,
                     nsteps: int, rec_every: int, out: LaneOutputs) -> np.ndarray:
     """Integrate :data:`~truckdyn.components.base.LANES` runs of the vehicle ``vm`` (one
@@ -304,4 +339,4 @@ def integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarr
 
 
 __all__ = ["LANE_MEMORY", "MIN_LANES", "LaneOutputs", "integrate_lanes", "lane_record_bytes",
-           "lanes_supported", "make_lane_outputs"]
+           "lanes_and_singles", "lanes_supported", "make_lane_outputs"]

@@ -372,9 +372,14 @@ def make_executor(scheduler: str | None = None, cluster: str | None = None,
     return LocalExecutor(workers)
 
 
-def auto_chunk_size(n_todo: int, workers: int, cap: int = 8) -> int:
-    """Scenarios per task: about 8 tasks per worker, at most ``cap`` scenarios each."""
-    return max(1, min(cap, math.ceil(n_todo / max(1, 8 * workers))))
+def auto_chunk_size(n_todo: int, workers: int, cap: int | None = None) -> int:
+    """Scenarios per task: about 4 tasks per worker, at most ``cap`` scenarios each (default
+    :data:`~truckdyn.components.base.LANES`: a full batch of the engine's lanes, which a
+    worker runs about twice as fast as one by one)."""
+    from truckdyn.components.base import LANES
+
+    cap = LANES if cap is None else cap
+    return max(1, min(cap, math.ceil(n_todo / max(1, 4 * workers))))
 
 
 __all__ = ["DaskExecutor", "LocalExecutor", "Task", "WorkerLost", "auto_chunk_size",

@@ -144,11 +144,10 @@ def flatten_metrics(ds: Any, wanted: list[str] | None = None) -> dict[str, float
 
 def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]:
     """Run one scenario; never raises: errors become ``status = "failed"`` with the message."""
-    from truckdyn.errors import TruckdynError
     from truckdyn.solve.simulate import simulate
 
     t0 = time.perf_counter()
-    out: dict[str, Any] = {"id": sc["id"], "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    out = _result_head(sc)
     try:
         from truckdyn.study.structures import run_travel, split_overrides
 
@@ -184,39 +183,130 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
         else:
             ds = simulate(model, prof, sc["speed"], dt=dt, output_dt=settings["output_dt"],
                           check_dt=False, seed=int(sc["seed"]), **length, **kw)
-        out["duration_s"] = float(ds["time"].values[-1])
-        metrics = flatten_metrics(ds, settings["metrics"])
-        out.update(status="ok", metrics=metrics)
-        if settings.get("keep"):
-            ds.attrs["study_scenario_id"] = sc["id"]
-            ds.attrs["study_overrides"] = canonical_json(sc["overrides"])
-            ds.attrs["road_class"] = sc["road_class"]
-            out["history"] = ds
-    except TruckdynError as exc:
+        _result_body(settings, sc, ds, out)
+    except Exception as exc:
+        _result_failed(out, exc)
+    return _result_tail(out, time.perf_counter() - t0)
+
+
+def _result_head(sc: dict[str, Any]) -> dict[str, Any]:
+    return {"id": sc["id"], "worker": f"{socket.gethostname()}:{os.getpid()}"}
+
+
+def _result_body(settings: dict[str, Any], sc: dict[str, Any], ds: Any,
+                 out: dict[str, Any]) -> None:
+    """A scenario's result from its run's dataset ``ds``: metrics (and the history)."""
+    out["duration_s"] = float(ds["time"].values[-1])
+    metrics = flatten_metrics(ds, settings["metrics"])
+    out.update(status="ok", metrics=metrics)
+    if settings.get("keep"):
+        ds.attrs["study_scenario_id"] = sc["id"]
+        ds.attrs["study_overrides"] = canonical_json(sc["overrides"])
+        ds.attrs["road_class"] = sc["road_class"]
+        out["history"] = ds
+
+
+def _result_failed(out: dict[str, Any], exc: Exception) -> None:
+    from truckdyn.errors import TruckdynError
+
+    if isinstance(exc, TruckdynError):
         out.update(status="failed", error=str(exc))
-    except Exception as exc:  # a bug or a library error: keep the study going, report it
+    else:  # a bug or a library error: keep the study going, report it
         out.update(status="failed", error=f"{type(exc).__name__}: {exc}")
-    out["elapsed_s"] = time.perf_counter() - t0
+
+
+def _result_tail(out: dict[str, Any], elapsed: float) -> dict[str, Any]:
+    out["elapsed_s"] = elapsed
     out["finished_at"] = time.time()
     return out
 
 
+def lane_key(settings: dict[str, Any], sc: dict[str, Any]) -> str | None:
+    """The batch a scenario can share with others of the same vehicle, overrides and
+    duration (:func:`truckdyn.solve.simulate.simulate_lanes`), or None: a study with a
+    structure, an automatic step or the exponential scheme runs one scenario per call."""
+    if (settings.get("structure") is not None or settings.get("dt_auto")
+            or settings.get("scheme", "rk4") != "rk4" or sc["duration"] is None):
+        return None
+    return canonical_json([sc["vehicle"], sc["overrides"], sc["duration"]])
+
+
+def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
+              ) -> dict[str, dict[str, Any]]:
+    """Run scenarios of one :func:`lane_key` in the lanes of the engine; their results by id.
+
+    Each result is what :func:`run_scenario` gives for its scenario (the same bits), but for
+    ``elapsed_s``: the group's time shared out. Scenarios whose model, road or run fails to
+    prepare come back as ``failed`` with their own message, as from :func:`run_scenario`."""
+    from truckdyn.solve.simulate import simulate_lanes
+    from truckdyn.study.structures import run_travel, split_overrides
+
+    t0 = time.perf_counter()
+    sc0 = group[0]
+    model, dt = get_model(settings, {**sc0, "overrides": split_overrides(sc0["overrides"])[0]})
+    heads = [_result_head(sc) for sc in group]
+    roads: list[Any] = []
+    runs: list[tuple[int, dict[str, Any]]] = []
+    for k, sc in enumerate(group):
+        try:
+            roads.append(get_road(settings, sc, model,
+                                  run_travel(model, sc["speed"], sc["duration"])[1]))
+            runs.append((k, sc))
+        except Exception as exc:
+            _result_failed(heads[k], exc)
+    got = simulate_lanes(model, roads, [sc["speed"] for _, sc in runs], sc0["duration"],
+                         dt=dt, output_dt=settings["output_dt"], check_dt=False,
+                         seeds=[int(sc["seed"]) for _, sc in runs], errors="return")
+    for (k, sc), ds in zip(runs, got, strict=True):
+        heads[k]["dt_s"] = dt
+        try:
+            if isinstance(ds, Exception):
+                raise ds
+            _result_body(settings, sc, ds, heads[k])
+        except Exception as exc:
+            _result_failed(heads[k], exc)
+    share = (time.perf_counter() - t0) / len(group)
+    return {h["id"]: _result_tail(h, share) for h in heads}
+
+
 def run_chunk(settings: dict[str, Any], scenarios: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Run a chunk of scenarios in order (the unit of work sent to a worker)."""
-    return [run_scenario(settings, sc) for sc in scenarios]
+    """Run a chunk of scenarios (the unit of work sent to a worker); results in its order.
+
+    Scenarios of the same vehicle, overrides and duration (:func:`lane_key`) run in the
+    engine's lanes, several per compiled call (:func:`run_lanes`); the others, and every
+    scenario of a group whose model fails to build, one by one (:func:`run_scenario`)."""
+    from truckdyn.solve.lanes import MIN_LANES
+
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for sc in scenarios:
+        key = lane_key(settings, sc)
+        if key is not None:
+            groups.setdefault(key, []).append(sc)
+    done: dict[str, dict[str, Any]] = {}
+    for group in groups.values():
+        if len(group) >= MIN_LANES:
+            try:
+                done.update(run_lanes(settings, group))
+            except Exception:  # each scenario of the group then reports its own error
+                continue
+    return [done.get(sc["id"]) or run_scenario(settings, sc) for sc in scenarios]
 
 
 def warm_up() -> float:
-    """Load the compiled engine in this process (a 0.2 s run of the quarter truck); seconds."""
+    """Load the compiled engine and its lanes in this process (0.2 s runs of the quarter
+    truck); seconds."""
     t0 = time.perf_counter()
     if not _WARM["done"]:
         from truckdyn.road.generate import generate_profile
-        from truckdyn.solve.simulate import simulate
+        from truckdyn.solve.lanes import MIN_LANES
+        from truckdyn.solve.simulate import simulate, simulate_lanes
         from truckdyn.vehicle.library import load_vehicle
 
         model = load_vehicle("quarter-truck")
         prof = generate_profile(road_class="C", length=20.0, seed=0)
         simulate(model, prof, 10.0, duration=0.2, dt=4e-3, check_dt=False)
+        simulate_lanes(model, [prof] * MIN_LANES, [10.0] * MIN_LANES, 0.2, dt=4e-3,
+                       check_dt=False, as_record=True)
         _WARM["done"] = True
     return time.perf_counter() - t0
 

@@ -1,0 +1,158 @@
+"""Runs in the engine's lanes (truckdyn.solve.lanes) are their single runs, bit for bit.
+
+The oracle is the one-run engine (itself checked against solve_ivp and stored references in
+test_engine_reference.py): a lane does the arithmetic of its single run, so every history must
+be the same bits, for every element model (their lane forms against their kernels), for the
+built-in trucks, for a batch filled up with copies, for a lane that diverges beside others, and
+for a study chunk against its scenarios run one by one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from truckdyn.components import registry
+from truckdyn.components.base import LANES, MAXSTATE
+from truckdyn.errors import ConvergenceError, InputError
+from truckdyn.road.generate import generate_profile
+from truckdyn.road.profile import RoadProfile
+from truckdyn.solve import lanes
+from truckdyn.solve.simulate import simulate, simulate_lanes
+from truckdyn.vehicle import load_vehicle
+
+SPECS = list(registry.models())
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=[f"{s.family}-{s.name}" for s in SPECS])
+def test_every_lane_form_gives_its_kernels_bits(spec: registry.ModelSpec) -> None:
+    rng = np.random.default_rng(7)
+    assert spec.sample is not None
+    for el in spec.examples():
+        for _ in range(6):  # LANES different operating points at a time
+            pts = [spec.sample(rng, el) for _ in range(LANES)]
+            x = np.array([p[0] for p in pts])
+            v = np.array([p[1] for p in pts])
+            s = np.zeros((LANES, MAXSTATE))
+            for k, p in enumerate(pts):
+                s[k, : p[2].size] = p[2]
+            f, ds, f1, ds1 = lanes.lanes_and_singles(el.kind, el.packed(), x, v, s)
+            np.testing.assert_array_equal(f, f1)
+            np.testing.assert_array_equal(ds, ds1)
+
+
+def _roads(m, n: int, length: float = 260.0, dx: float = 0.05) -> list[RoadProfile]:
+    spatial = m.mode == "spatial"
+    return [generate_profile(road_class="D", length=length, dx=dx, n_tracks=2 if spatial else 1,
+                             track_width=2.0 if spatial else None, seed=11 + i)
+            for i in range(n)]
+
+
+def _same(a, b) -> None:
+    va, vb = vars(a), vars(b)
+    assert va.keys() == vb.keys()
+    for k, x in va.items():
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, vb[k], err_msg=k)
+
+
+@pytest.mark.parametrize("name", ["quarter-truck", "two-axle-planar", "truck-trailer-planar",
+                                  "three-axle-balanced-spatial"])
+def test_batched_runs_are_their_single_runs_bit_for_bit(name: str, monkeypatch) -> None:
+    m = load_vehicle(name)
+    n = lanes.MIN_LANES + 3  # one batch, filled up with copies of its last run
+    roads = _roads(m, n)
+    speeds = [12.0 + 0.5 * i for i in range(n)]
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(1) or real(*a))
+    got = simulate_lanes(m, roads, speeds, 8.0, dt=4e-3, seeds=list(range(n)), as_record=True)
+    assert calls == [1]
+    for i in range(n):
+        one = simulate(m, roads[i], speeds[i], duration=8.0, dt=4e-3, seed=i, as_record=True)
+        _same(got[i], one)
+
+
+def test_a_diverging_lane_stops_alone_with_its_single_runs_error() -> None:
+    m = load_vehicle("two-axle-planar")
+    n = lanes.MIN_LANES
+    roads = _roads(m, n)
+    bad = roads[3]
+    roads[3] = RoadProfile(x0=bad.x0, dx=bad.dx, z=bad.z * 400.0, meta=dict(bad.meta))
+    got = simulate_lanes(m, roads, [15.0] * n, 6.0, dt=4e-3, as_record=True, errors="return")
+    with pytest.raises(ConvergenceError) as single:
+        simulate(m, roads[3], 15.0, duration=6.0, dt=4e-3)
+    assert isinstance(got[3], ConvergenceError)
+    assert str(got[3]) == str(single.value)
+    for i in (0, 4, n - 1):
+        _same(got[i], simulate(m, roads[i], 15.0, duration=6.0, dt=4e-3, as_record=True))
+    with pytest.raises(ConvergenceError):
+        simulate_lanes(m, roads, [15.0] * n, 6.0, dt=4e-3)
+
+
+def test_runs_that_cannot_share_a_batch_go_one_per_call(monkeypatch) -> None:
+    m = load_vehicle("two-axle-planar")
+    n = lanes.MIN_LANES
+    roads = _roads(m, n) + _roads(m, 2, dx=0.1)  # another grid: too few for a batch
+    roads.insert(2, _roads(m, 1, length=30.0)[0])  # too short for its run
+    speeds = [14.0] * len(roads)
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(1) or real(*a))
+    got = simulate_lanes(m, roads, speeds, 6.0, dt=4e-3, as_record=True, errors="return")
+    assert calls == [1]
+    assert isinstance(got[2], InputError) and "long" in str(got[2])
+    for i in (0, len(roads) - 1):
+        _same(got[i], simulate(m, roads[i], 14.0, duration=6.0, dt=4e-3, as_record=True))
+    with pytest.raises(InputError, match="errors"):
+        simulate_lanes(m, roads, speeds, 6.0, errors="ignore")
+    with pytest.raises(InputError, match="speeds"):
+        simulate_lanes(m, roads, speeds[:-1], 6.0)
+
+
+def test_a_controlled_vehicle_runs_one_per_call_with_the_same_results(monkeypatch) -> None:
+    from tests.test_control import quarter
+
+    m = quarter([{"law": "skyhook", "dampers": ["front"], "gain": "2e4 N s/m"}])
+    roads = _roads(m, lanes.MIN_LANES)
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: pytest.fail("batched"))
+    got = simulate_lanes(m, roads, [15.0] * len(roads), 4.0, dt=2e-3, as_record=True)
+    _same(got[1], simulate(m, roads[1], 15.0, duration=4.0, dt=2e-3, as_record=True))
+
+
+def test_a_study_chunk_in_lanes_equals_its_scenarios_one_by_one(tmp_path, monkeypatch) -> None:
+    from truckdyn.study.spec import load_study
+    from truckdyn.study.worker import run_chunk, run_scenario
+
+    f = tmp_path / "s.toml"
+    f.write_text(f"""
+[study]
+name = "lanes"
+vehicle = "two-axle-planar"
+duration = "6 s"
+dt = "4 ms"
+seeds = {{ count = {lanes.MIN_LANES + 1}, start = 1 }}
+metrics = ["body.accel_rms_m_s2", "axles.front.dlc"]
+keep_time_histories = true
+
+[grid]
+speed = ["50 km/h", "70 km/h"]
+road_class = ["C"]
+""")
+    spec = load_study(f)
+    settings = spec.worker_settings()
+    scs = list(spec.scenarios())
+    assert len(scs) == 2 * (lanes.MIN_LANES + 1)
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(1) or real(*a))
+    got = run_chunk(settings, scs)
+    assert calls == [1]  # both speeds in one batch
+    for sc, r in zip(scs, got, strict=True):
+        one = run_scenario(settings, sc)
+        assert r["status"] == one["status"] == "ok"
+        assert r["id"] == sc["id"] and r["dt_s"] == one["dt_s"]
+        assert r["metrics"] == one["metrics"]
+        for v in one["history"].data_vars:
+            np.testing.assert_array_equal(r["history"][v].values, one["history"][v].values,
+                                          err_msg=v)
