@@ -80,7 +80,7 @@ def engine_rows(names: tuple[str, ...]) -> None:
         same = all(np.array_equal(getattr(lo, k)[i], getattr(o, k))
                    for i, o in enumerate(ones) for k in ("q", "qd", "qdd", "x", "f", "r"))
         t1 = sum(best(lambda p=p: single(p), 5) for p in preps) / len(preps)
-        tb = best(lambda: batched(preps, rd), 5) / len(preps)
+        tb = best(lambda ps=preps, r=rd: batched(ps, r), 5) / len(preps)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:7.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 
@@ -113,8 +113,8 @@ def worker_rows(names: tuple[str, ...], tmp: Path) -> None:
         one = [run_scenario(settings, sc) for sc in chunk]
         got = run_chunk(settings, chunk)
         same = all(a["metrics"] == b["metrics"] for a, b in zip(one, got, strict=True))
-        t1 = best(lambda c=chunk: [run_scenario(settings, sc) for sc in c], 3) / len(chunk)
-        tb = best(lambda c=chunk: run_chunk(settings, c), 3) / len(chunk)
+        t1 = best(lambda c=chunk, s=settings: [run_scenario(s, sc) for sc in c], 3) / len(chunk)
+        tb = best(lambda c=chunk, s=settings: run_chunk(s, c), 3) / len(chunk)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 

@@ -604,7 +604,8 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
     """:func:`besinger_kernel_at` for the :data:`~truckdyn.components.base.LANES` lanes of a
     batch (:mod:`truckdyn.solve.lanes`): element ``e``'s deflection and rate of lane ``l`` in
     ``X[e, l]``, ``V[e, l]``, its state in ``S[l, o]``, its rate into ``DS[l, o]``, its force
-    into ``F[e, l]``; ``W`` is a ``(6, LANES)`` scratch block.
+    into ``F[e, l]``; ``W`` is a scratch row of ``6 LANES`` (a flat row: the compiler then
+    sees that its parts are apart).
 
     The same arithmetic as :func:`besinger_vd_at` (its start and Halley step), arranged so that
     a compiler can run the lanes side by side in vector registers: every lane's start, then
@@ -626,31 +627,33 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
         v, lo, hi, tol = _besinger_start_at(p, e, f)
         top = f >= fhi
         act = not top and not f >= flo
-        W[0, l] = vlim + (f - fhi) * icb if top else vlim
-        W[1, l] = v
-        W[2, l] = lo
-        W[3, l] = hi
-        W[4, l] = tol
-        W[5, l] = 1.0 if act else 0.0
+        W[l] = vlim + (f - fhi) * icb if top else vlim
+        W[1 * LANES + l] = v
+        W[2 * LANES + l] = lo
+        W[3 * LANES + l] = hi
+        W[4 * LANES + l] = tol
+        W[5 * LANES + l] = 1.0 if act else 0.0
         nact += 1 if act else 0
     for _ in range(BESINGER_MAXIT):
         if nact == 0:
             break
         nact = 0
         for l in range(LANES):
-            a = W[5, l] != 0.0
-            v = W[1, l]
-            vn, lo, hi, exact = _besinger_halley_at(p, e, F[e, l], v, W[2, l], W[3, l])
-            done = exact or abs(vn - v) <= W[4, l]
+            a = W[5 * LANES + l] != 0.0
+            v = W[1 * LANES + l]
+            vn, lo, hi, exact = _besinger_halley_at(p, e, F[e, l], v, W[2 * LANES + l],
+                                                    W[3 * LANES + l])
+            done = exact or abs(vn - v) <= W[4 * LANES + l]
             go = a and not done
-            W[0, l] = (v if exact else vn) if (a and done) else W[0, l]
-            W[1, l] = vn if go else v
-            W[2, l] = lo if a else W[2, l]
-            W[3, l] = hi if a else W[3, l]
-            W[5, l] = 1.0 if go else 0.0
+            W[l] = (v if exact else vn) if (a and done) else W[l]
+            W[1 * LANES + l] = vn if go else v
+            W[2 * LANES + l] = lo if a else W[2 * LANES + l]
+            W[3 * LANES + l] = hi if a else W[3 * LANES + l]
+            W[5 * LANES + l] = 1.0 if go else 0.0
             nact += 1 if go else 0
     for l in range(LANES):
-        vd = W[1, l] if W[5, l] != 0.0 else W[0, l]  # still going after the last iteration
+        # a lane still going after the last iteration takes its last step
+        vd = W[1 * LANES + l] if W[5 * LANES + l] != 0.0 else W[l]
         DS[l, o] = V[e, l] - vd
 
 

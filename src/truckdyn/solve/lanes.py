@@ -92,22 +92,15 @@ def lanes_supported(vm: EngineModel, n_actuators: int, n_modes: int, exponential
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **_OPTIONS)
-def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, hk: int, vm: EngineModel,
-               rd: RoadData, zk: np.ndarray, zr: np.ndarray, zrd: np.ndarray,
+def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, vm: EngineModel,
+               zr: np.ndarray, zrd: np.ndarray,
                ak: np.ndarray, dk: np.ndarray, xe: np.ndarray, ve: np.ndarray, fe: np.ndarray,
                sa: np.ndarray, sb: np.ndarray, w: np.ndarray) -> None:
     """The engine's right-hand side (:func:`truckdyn.solve.engine._rhs` on rigid road, no
-    controllers) for every lane: rates ``ak`` (accelerations) and ``dk`` (states)."""
+    controllers) for every lane, with the road under the contacts ``zr``, ``zrd``
+    (``(nc, LANES)``, :func:`_fill_road`): rates ``ak`` (accelerations) and ``dk`` (states)."""
     n = qt.shape[0] - 1
     ne = vm.kind.shape[0]
-    nc = zr.shape[0]
-    if zk[0] != hk:  # stages 2 and 3 share their half step, stage 4 is the next stage 1
-        zk[0] = hk
-        for c in range(nc):
-            for ln in range(LANES):
-                z, zd = _road(ln * nc + c, hk, rd)
-                zr[c, ln] = z
-                zrd[c, ln] = zd
     for e in range(ne):
         x0 = vm.x0[e]
         for ln in range(LANES):
@@ -152,6 +145,27 @@ def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, hk: int, vm: Eng
             ak[i, ln] = sa[ln] + sb[ln]
 
 
+#: half steps of road the lanes hold at a time (:func:`_fill_road`)
+ROAD_BLOCK = 128
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **_OPTIONS)
+def _fill_road(rd: RoadData, h0: int, h1: int, zb: np.ndarray) -> None:
+    """The road under every contact of every lane at the half steps ``h0 .. h1`` into
+    ``zb[0 | 1, hk - h0, contact, lane]`` (elevation, m; its rate, m/s: the engine's
+    :func:`~truckdyn.solve.engine._road`). Row by row along the half steps: each lane's rows
+    lie apart in memory, and read one after the other they stream through the cache, where
+    the lanes' rows read side by side at every stage missed it (BENCHMARKS.md)."""
+    nc = zb.shape[2]
+    for ln in range(LANES):
+        for c in range(nc):
+            i = ln * nc + c
+            for hk in range(h0, h1 + 1):
+                z, zd = _road(i, hk, rd)
+                zb[0, hk - h0, c, ln] = z
+                zb[1, hk - h0, c, ln] = zd
+
+
 @njit(cache=True, inline="always", fastmath=FASTMATH, **_OPTIONS)
 def _rest(ln: int, n: int, nstate: int, nsp: int, s_init: np.ndarray, q: np.ndarray,
           qd: np.ndarray, st: np.ndarray, stt: np.ndarray, vs: np.ndarray, acc: np.ndarray,
@@ -180,13 +194,16 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                 dt: float, nsteps: int, rec_every: int, q: np.ndarray, qd: np.ndarray,
                 st: np.ndarray, qt: np.ndarray, vs: np.ndarray, acc: np.ndarray,
                 stt: np.ndarray, dst: np.ndarray, xe: np.ndarray, ve: np.ndarray,
-                fe: np.ndarray, zr: np.ndarray, zrd: np.ndarray, zk: np.ndarray,
+                fe: np.ndarray, zb: np.ndarray,
                 sa: np.ndarray, sb: np.ndarray, w: np.ndarray, alive: np.ndarray,
                 out: LaneOutputs, status: np.ndarray) -> None:
     """The step loop of :func:`integrate_lanes` (the engine's, RK4, for every lane)."""
     n = q.shape[0] - 1
     ne = vm.kind.shape[0]
-    nc = zr.shape[0]
+    nc = zb.shape[2]
+    hmax = 2 * nsteps
+    h0 = 0
+    _fill_road(rd, 0, min(ROAD_BLOCK, hmax), zb)
     h = dt
     rec = 0
     to_rec = 0
@@ -195,8 +212,11 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
         status[ln, 1] = -1
         status[ln, 2] = -1
     for step in range(nsteps + 1):
+        if 2 * step + 2 > h0 + ROAD_BLOCK and 2 * step < hmax:  # the next block of road
+            h0 = 2 * step
+            _fill_road(rd, h0, min(h0 + ROAD_BLOCK, hmax), zb)
         for k in range(4):
-            hk = 2 * step + (k + 1) // 2
+            hk = 2 * step + (k + 1) // 2 - h0
             if k == 0:
                 for j in range(n + 1):
                     for ln in range(LANES):
@@ -214,7 +234,7 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                 for ln in range(LANES):
                     for j in range(nstate):
                         stt[ln, j] = st[ln, j] + c * dst[k - 1, ln, j]
-            _rhs_lanes(qt, vs[k], stt, hk, vm, rd, zk, zr, zrd, acc[k], dst[k], xe, ve,
+            _rhs_lanes(qt, vs[k], stt, vm, zb[0, hk], zb[1, hk], acc[k], dst[k], xe, ve,
                        fe, sa, sb, w)
             if k == 0 and to_rec == 0:
                 for ln in range(LANES):
@@ -245,7 +265,7 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                         out.x[ln, rec, e] = xe[e, ln]
                         out.f[ln, rec, e] = fe[e, ln]
                     for i in range(nc):
-                        out.r[ln, rec, i] = zr[i, ln]
+                        out.r[ln, rec, i] = zb[0, hk, i, ln]
                 rec += 1
                 to_rec = rec_every
             if step == nsteps:
@@ -281,9 +301,9 @@ def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndar
                 np.zeros((n + 1, LANES)), np.zeros((4, n + 1, LANES)),
                 np.zeros((4, n + 1, LANES)), np.zeros((LANES, nsp)),
                 np.zeros((4, LANES, nsp)), np.zeros((ne, LANES)), np.zeros((ne, LANES)),
-                np.zeros((ne, LANES)), np.zeros((nc, LANES)), np.zeros((nc, LANES)),
-                np.full(1, -1, np.int64), np.zeros(LANES), np.zeros(LANES),
-                np.zeros((6, LANES)), np.ones(LANES, np.int64), out, status)
+                np.zeros((ne, LANES)), np.zeros((2, ROAD_BLOCK + 1, nc, LANES)),
+                np.zeros(LANES), np.zeros(LANES),
+                np.zeros(6 * LANES), np.ones(LANES, np.int64), out, status)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -298,7 +318,7 @@ def _lanes_and_singles(kind: int, p: np.ndarray, x: np.ndarray, v: np.ndarray, s
         ve[0, ln] = v[ln]
         for j in range(MAXSTATE):
             st[ln, j] = s[ln, j]
-    element_lanes(kind, p, 0, xe, ve, st, 0, ds, fe, np.zeros((6, LANES)))
+    element_lanes(kind, p, 0, xe, ve, st, 0, ds, fe, np.zeros(6 * LANES))
     for ln in range(LANES):
         f[ln] = fe[0, ln]
         f1[ln] = element_eval_at(kind, p, 0, x[ln], v[ln], st[ln], 0, ds1[ln])
