@@ -40,7 +40,7 @@ from truckdyn.solve.engine import DIVERGED, FASTMATH, OK, EngineModel, RoadData,
 _jitcache.refresh(__file__)
 
 #: fewest runs worth a batch: every lane costs its arithmetic, a filled-up one too, and a
-#: batch runs its lanes about twice as fast as one per call (BENCHMARKS.md)
+#: batch runs its lanes 1.6-2.9 times as fast as one per call (BENCHMARKS.md)
 MIN_LANES = LANES // 2
 
 #: most memory (bytes) the recorded histories of one batch may take: its lanes hold at once

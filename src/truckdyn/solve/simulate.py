@@ -584,9 +584,10 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     (:mod:`truckdyn.solve.lanes`).
 
     Run ``i`` is ``simulate(model, profiles[i], speeds[i], duration=duration, dt=dt, ...,
-    seed=seeds[i])`` (RK4, no structures) and gives the same bits, about twice as fast
-    (BENCHMARKS.md). Runs of the same length and road grid share batches; a batch that is not
-    full is filled up with copies of its last run (not recorded), and runs that would fill
+    seed=seeds[i])`` (RK4, no structures) and gives the same bits, about twice as fast for
+    trucks with Besinger dampers and leaf springs (BENCHMARKS.md). Runs of the same length
+    and road grid share batches; a batch that is not full is filled up with copies of its
+    last run (not recorded), and runs that would fill
     less than half a batch (:data:`~truckdyn.solve.lanes.MIN_LANES`), runs of a model with
     controllers and runs whose histories would make a batch hold more than
     :data:`~truckdyn.solve.lanes.LANE_MEMORY` go one per call. ``check_dt`` checks the step
