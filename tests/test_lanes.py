@@ -73,6 +73,21 @@ def test_batched_runs_are_their_single_runs_bit_for_bit(name: str, monkeypatch) 
         _same(got[i], one)
 
 
+def test_lanes_of_their_own_lengths_and_records_are_their_single_runs() -> None:
+    m = load_vehicle("two-axle-planar")
+    n = lanes.MIN_LANES + 1
+    roads = _roads(m, n)
+    speeds = [10.0 + 0.7 * i for i in range(n)]  # each its own steps over the distance
+    outs = [4e-3 * (1 + i % 3) for i in range(n)]
+    got = simulate_lanes(m, roads, speeds, distance=120.0, dt=4e-3, output_dt=outs,
+                         as_record=True)
+    for i in range(n):
+        _same(got[i], simulate(m, roads[i], speeds[i], distance=120.0, dt=4e-3,
+                               output_dt=outs[i], as_record=True))
+    with pytest.raises(InputError, match="output_dt: 2 values"):
+        simulate_lanes(m, roads, speeds, distance=120.0, output_dt=outs[:2])
+
+
 def test_a_diverging_lane_stops_alone_with_its_single_runs_error() -> None:
     m = load_vehicle("two-axle-planar")
     n = lanes.MIN_LANES
@@ -156,3 +171,59 @@ road_class = ["C"]
         for v in one["history"].data_vars:
             np.testing.assert_array_equal(r["history"][v].values, one["history"][v].values,
                                           err_msg=v)
+
+
+TRAFFIC = """
+name = "lanes"
+seed = 3
+[volume]
+vehicles_per_day = 800
+[[vehicles]]
+name = "two"
+vehicle = "two-axle-spatial"
+share = 1.0
+speed = {{ distribution = "normal", mean = "72 km/h", std = "4 km/h" }}
+wander = "0.2 m"
+[section]
+start = "25 m"
+length = "30 m"
+grid = "0.25 m"
+[life]
+years = 1
+updates = 1
+passes_per_update = {n}
+[road]
+profile = "C"
+seed = 4
+"""
+
+
+def test_traffic_passes_in_lanes_give_the_same_rows_and_sums(tmp_path, monkeypatch) -> None:
+    from truckdyn.wear import life
+    from truckdyn.wear import passes as P
+    from truckdyn.wear.traffic import load_traffic
+
+    f = tmp_path / "t.toml"
+    f.write_text(TRAFFIC.format(n=lanes.MIN_LANES + 2))
+    setup = life.prepare(load_traffic(f))
+    prof = setup.profile
+    settings = {**setup.base, "profile": {"x0": prof.x0, "dx": prof.dx, "z": np.asarray(prof.z),
+                                          "track_width": prof.track_width},
+                "profile_key": f"{setup.fingerprint}:0", "weight": 10.0}
+    plan = life.plan_epoch(setup, 0)
+    assert len({p["speed"] for p in plan}) == len(plan)  # every pass its own length
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(1) or real(*a))
+    rows, sums = P.run_chunk(settings, plan)
+    assert calls == [1]
+    monkeypatch.setattr(P, "lane_runs", lambda *a: {})
+    rows1, sums1 = P.run_chunk(settings, plan)
+    assert calls == [1]
+    timing = {"elapsed_s", "cpu_s", "finished_at"}
+    for a, b in zip(rows, rows1, strict=True):
+        assert a["status"] == "ok"
+        assert {k: v for k, v in a.items() if k not in timing} == \
+            {k: v for k, v in b.items() if k not in timing}
+    for k in sums:
+        np.testing.assert_array_equal(sums[k], sums1[k], err_msg=k)

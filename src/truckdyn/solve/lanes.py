@@ -26,7 +26,7 @@ writes it) and held at rest from there, so that it costs the others nothing.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -191,22 +191,29 @@ _C = (0.0, 0.5, 0.5, 1.0)
 
 @njit(cache=True, fastmath=FASTMATH, **_OPTIONS)
 def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np.ndarray,
-                dt: float, nsteps: int, rec_every: int, q: np.ndarray, qd: np.ndarray,
+                dt: float, nst: np.ndarray, rev: np.ndarray, q: np.ndarray, qd: np.ndarray,
                 st: np.ndarray, qt: np.ndarray, vs: np.ndarray, acc: np.ndarray,
                 stt: np.ndarray, dst: np.ndarray, xe: np.ndarray, ve: np.ndarray,
                 fe: np.ndarray, zb: np.ndarray,
                 sa: np.ndarray, sb: np.ndarray, w: np.ndarray, alive: np.ndarray,
-                out: LaneOutputs, status: np.ndarray) -> None:
-    """The step loop of :func:`integrate_lanes` (the engine's, RK4, for every lane)."""
+                rec: np.ndarray, to_rec: np.ndarray, out: LaneOutputs,
+                status: np.ndarray) -> None:
+    """The step loop of :func:`integrate_lanes` (the engine's, RK4, for every lane; lane
+    ``l`` runs ``nst[l]`` steps and records every ``rev[l]``)."""
     n = q.shape[0] - 1
     ne = vm.kind.shape[0]
     nc = zb.shape[2]
+    nrl = out.q.shape[0]  # the lanes recorded
+    nsteps = 0
+    for ln in range(LANES):
+        nsteps = max(nsteps, nst[ln])
     hmax = 2 * nsteps
     h0 = 0
     _fill_road(rd, 0, min(ROAD_BLOCK, hmax), zb)
     h = dt
-    rec = 0
-    to_rec = 0
+    for ln in range(LANES):  # each lane's next record and the steps to it (counted down)
+        rec[ln] = 0
+        to_rec[ln] = 0
     for ln in range(LANES):
         status[ln, 0] = OK
         status[ln, 1] = -1
@@ -236,41 +243,44 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                         stt[ln, j] = st[ln, j] + c * dst[k - 1, ln, j]
             _rhs_lanes(qt, vs[k], stt, vm, zb[0, hk], zb[1, hk], acc[k], dst[k], xe, ve,
                        fe, sa, sb, w)
-            if k == 0 and to_rec == 0:
-                for ln in range(LANES):
-                    if alive[ln] != 0:
-                        bad = -1
-                        for e in range(ne):
-                            if not np.isfinite(fe[e, ln]):
-                                bad = e
-                                break
-                        for j in range(n):
-                            if not (abs(q[j, ln]) < 10.0 and abs(qd[j, ln]) < 1e3):
-                                if bad < 0:
-                                    bad = ne + j
-                                break
-                        if bad >= 0:  # stopped where the engine stops
-                            status[ln, 0] = DIVERGED
-                            status[ln, 1] = step
-                            status[ln, 2] = bad
-                            alive[ln] = 0
-                    if alive[ln] == 0:  # a stopped lane: at rest again at every record
-                        _rest(ln, n, nstate, nsp, s_init, q, qd, st, stt, vs, acc, dst)
-                for ln in range(out.q.shape[0]):  # the lanes recorded
-                    for j in range(n):
-                        out.q[ln, rec, j] = q[j, ln]
-                        out.qd[ln, rec, j] = qd[j, ln]
-                        out.qdd[ln, rec, j] = acc[0, j, ln]
+            for ln in range(LANES if k == 0 else 0):
+                if to_rec[ln] != 0 or step > nst[ln]:
+                    continue
+                if alive[ln] != 0:
+                    bad = -1
                     for e in range(ne):
-                        out.x[ln, rec, e] = xe[e, ln]
-                        out.f[ln, rec, e] = fe[e, ln]
+                        if not np.isfinite(fe[e, ln]):
+                            bad = e
+                            break
+                    for j in range(n):
+                        if not (abs(q[j, ln]) < 10.0 and abs(qd[j, ln]) < 1e3):
+                            if bad < 0:
+                                bad = ne + j
+                            break
+                    if bad >= 0:  # stopped where the engine stops
+                        status[ln, 0] = DIVERGED
+                        status[ln, 1] = step
+                        status[ln, 2] = bad
+                        alive[ln] = 0
+                if alive[ln] == 0:  # a stopped lane: at rest again at every record
+                    _rest(ln, n, nstate, nsp, s_init, q, qd, st, stt, vs, acc, dst)
+                if ln < nrl:
+                    r = rec[ln]
+                    for j in range(n):
+                        out.q[ln, r, j] = q[j, ln]
+                        out.qd[ln, r, j] = qd[j, ln]
+                        out.qdd[ln, r, j] = acc[0, j, ln]
+                    for e in range(ne):
+                        out.x[ln, r, e] = xe[e, ln]
+                        out.f[ln, r, e] = fe[e, ln]
                     for i in range(nc):
-                        out.r[ln, rec, i] = zb[0, hk, i, ln]
-                rec += 1
-                to_rec = rec_every
+                        out.r[ln, r, i] = zb[0, hk, i, ln]
+                rec[ln] += 1
+                to_rec[ln] = rev[ln]
             if step == nsteps:
                 return
-        to_rec -= 1
+        for ln in range(LANES):
+            to_rec[ln] -= 1
         for j in range(n):
             for ln in range(LANES):
                 q[j, ln] += h / 6.0 * (vs[0, j, ln] + 2.0 * vs[1, j, ln] + 2.0 * vs[2, j, ln]
@@ -285,7 +295,7 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
 
 @njit(cache=True, fastmath=FASTMATH)
 def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarray,
-                     dt: float, nsteps: int, rec_every: int, out: LaneOutputs,
+                     dt: float, nsteps: np.ndarray, rec_every: np.ndarray, out: LaneOutputs,
                      status: np.ndarray) -> None:
     n = vm.a0.shape[0]
     ne = vm.kind.shape[0]
@@ -303,7 +313,8 @@ def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndar
                 np.zeros((4, LANES, nsp)), np.zeros((ne, LANES)), np.zeros((ne, LANES)),
                 np.zeros((ne, LANES)), np.zeros((2, ROAD_BLOCK + 1, nc, LANES)),
                 np.zeros(LANES), np.zeros(LANES),
-                np.zeros(6 * LANES), np.ones(LANES, np.int64), out, status)
+                np.zeros(6 * LANES), np.ones(LANES, np.int64), np.zeros(LANES, np.int64),
+                np.zeros(LANES, np.int64), out, status)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -342,19 +353,25 @@ def lanes_and_singles(kind: int, row: np.ndarray, x: np.ndarray, v: np.ndarray, 
 
 
 def integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarray, dt: float,
-                    nsteps: int, rec_every: int, out: LaneOutputs) -> np.ndarray:
+                    nsteps: Any, rec_every: Any, out: LaneOutputs) -> np.ndarray:
     """Integrate :data:`~truckdyn.components.base.LANES` runs of the vehicle ``vm`` (one
     vehicle, at rest in static equilibrium at the start: ``q = 0``, states ``s_init``) by RK4
-    at the step ``dt``; ``rd`` holds the lanes as the vehicles of a run: its rows
+    at the step ``dt``, lane ``l`` for ``nsteps[l]`` steps recorded every ``rec_every[l]``
+    (one number: the same for every lane; a lane past its end goes on where no one reads
+    it, and ``rd.pos`` must hold the longest lane's half steps); ``rd`` holds the lanes as
+    the vehicles of a run: its rows
     ``l nc .. (l + 1) nc`` are the road under lane ``l``'s ``nc`` contacts, ``rd.veh`` their
     lane, ``rd.pos``, ``rd.spd`` the lanes' travel. ``out`` (:func:`make_lane_outputs`) is
     filled lane by lane as :func:`~truckdyn.solve.engine.integrate` fills a run's outputs.
     Returns each lane's status ``[code, step, element]`` (``(LANES, 3)``)."""
     if rd.offs.shape[0] % LANES or rd.pos.shape[0] != LANES:
         raise ValueError("integrate_lanes: the road rows are not lanes x contacts")
+    nst = np.broadcast_to(np.asarray(nsteps, dtype=np.int64), (LANES,)).copy()
+    rev = np.broadcast_to(np.asarray(rec_every, dtype=np.int64), (LANES,)).copy()
+    if rd.pos.shape[1] < 2 * int(nst.max()) + 1 or np.any(rev < 1) or np.any(nst < 0):
+        raise ValueError("integrate_lanes: the lanes' steps do not fit their travel")
     status = np.zeros((LANES, 3), dtype=np.int64)
-    _integrate_lanes(vm, rd, nstate, s_init, float(dt), int(nsteps), int(rec_every), out,
-                     status)
+    _integrate_lanes(vm, rd, nstate, s_init, float(dt), nst, rev, out, status)
     return status
 
 

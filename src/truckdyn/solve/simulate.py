@@ -574,19 +574,22 @@ def _datasets(pr: _Prepared, out: engine.Outputs, seed: int | None, as_record: b
     return datasets
 
 
-def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequence[float],
-                   duration: float, dt: float = 1e-3, output_dt: float | None = None,
+def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequence[Any],
+                   duration: Any = None, dt: float = 1e-3, output_dt: Any = None,
                    check_dt: bool = True, seeds: Sequence[int | None] | None = None,
                    output_dtype: str = "float64", as_record: bool = False,
-                   errors: str = "raise") -> list[xr.Dataset] | list[RunRecord] | list[Any]:
+                   errors: str = "raise", distance: Any = None
+                   ) -> list[xr.Dataset] | list[RunRecord] | list[Any]:
     """Runs of one vehicle, each on its own road at its own speed, integrated
     :data:`~truckdyn.components.base.LANES` at a time in one compiled call
     (:mod:`truckdyn.solve.lanes`).
 
     Run ``i`` is ``simulate(model, profiles[i], speeds[i], duration=duration, dt=dt, ...,
     seed=seeds[i])`` (RK4, no structures) and gives the same bits, about twice as fast for
-    trucks with Besinger dampers and leaf springs (BENCHMARKS.md). Runs of the same length
-    and road grid share batches; a batch that is not full is filled up with copies of its
+    trucks with Besinger dampers and leaf springs (BENCHMARKS.md). ``duration``,
+    ``distance`` (give one) and ``output_dt`` are one value for every run or one per run: the
+    lanes of a batch may run for different times and record at different intervals. Runs on
+    the same road grid share batches; a batch that is not full is filled up with copies of its
     last run (not recorded), and runs that would fill
     less than half a batch (:data:`~truckdyn.solve.lanes.MIN_LANES`), runs of a model with
     controllers and runs whose histories would make a batch hold more than
@@ -610,8 +613,20 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
         raise InputError(f"errors: 'raise' or 'return', got {errors!r}")
     if len(profiles) != len(speeds):
         raise InputError(f"profiles and speeds: {len(profiles)} roads for {len(speeds)} speeds")
-    seeds = [None] * len(speeds) if seeds is None else list(seeds)
-    results: list[Any] = [None] * len(speeds)
+    nr = len(speeds)
+
+    def each(value: Any, name: str) -> list[Any]:
+        if isinstance(value, Sequence) and not isinstance(value, str):
+            if len(value) != nr:
+                raise InputError(f"{name}: {len(value)} values for {nr} runs")
+            return list(value)
+        return [value] * nr
+
+    durations = each(duration, "duration")
+    distances = each(distance, "distance")
+    output_dts = each(output_dt, "output_dt")
+    seeds = each(seeds, "seeds")
+    results: list[Any] = [None] * nr
 
     def failed(i: int, exc: TruckdynError) -> None:
         if errors == "raise":
@@ -621,9 +636,9 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     preps: list[tuple[int, _Prepared]] = []
     for i, (prof, u) in enumerate(zip(profiles, speeds, strict=True)):
         try:
-            preps.append((i, _prepare([VehicleRun(model, u)], prof, duration, None, dt,
-                                      output_dt, check_dt and not preps, output_dtype, None,
-                                      "rk4")))
+            preps.append((i, _prepare([VehicleRun(model, u)], prof, durations[i],
+                                      distances[i], dt, output_dts[i], check_dt and not preps,
+                                      output_dtype, None, "rk4")))
         except TruckdynError as exc:
             failed(i, exc)
     if not preps:
@@ -633,14 +648,15 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     batches: list[list[tuple[int, _Prepared]]] = []
     if lanes_supported(first.vm, int(first.ctl.el.shape[0]), 0, first.xs.on != 0):
         groups: dict[tuple[Any, ...], list[tuple[int, _Prepared]]] = {}
-        for ip in preps:  # runs of the same length and road grid share a batch
+        for ip in preps:  # runs on the same road grid share a batch
             if _same_model(ip[1], first):
                 groups.setdefault(_grid(ip[1]), []).append(ip)
             else:
                 single.append(ip)
-        size = min(LANES, LANE_MEMORY // max(1, lane_record_bytes(
-            first.nrec, first.n, first.ne, first.nc, first.output_dtype)))
         for g in groups.values():
+            g.sort(key=lambda ip: ip[1].nsteps)  # lanes of similar lengths side by side
+            size = min(LANES, LANE_MEMORY // max(1, lane_record_bytes(
+                max(p.nrec for _, p in g), first.n, first.ne, first.nc, first.output_dtype)))
             for k in range(0, len(g), max(1, size)):
                 part = g[k:k + size]
                 if len(part) >= MIN_LANES:
@@ -650,19 +666,22 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     else:
         single = preps
     for chunk in batches:
-        first = chunk[0][1]
-        rd = _lane_road([p for _, p in chunk] + [chunk[-1][1]] * (LANES - len(chunk)))
-        lo = make_lane_outputs(first.nrec, first.n, first.ne, first.nc, first.output_dtype,
-                               len(chunk))
+        lanes_p = [p for _, p in chunk] + [chunk[-1][1]] * (LANES - len(chunk))
+        first = lanes_p[0]
+        rd = _lane_road(lanes_p)
+        lo = make_lane_outputs(max(p.nrec for p in lanes_p), first.n, first.ne, first.nc,
+                               first.output_dtype, len(chunk))
         status = integrate_lanes(first.vm, rd, first.nstate, first.s_init, first.dt,
-                                 first.nsteps, first.rec_every, lo)
-        rest = engine.make_outputs(first.nrec, 0, 0, 0, 0, first.output_dtype, 0)
+                                 [p.nsteps for p in lanes_p], [p.rec_every for p in lanes_p],
+                                 lo)
         for ln, (i, pr) in enumerate(chunk):
             if status[ln, 0] != engine.OK:
                 failed(i, _diverged(pr.models, status[ln], pr.dt))
                 continue
-            lane = rest._replace(q=lo.q[ln], qd=lo.qd[ln], qdd=lo.qdd[ln], x=lo.x[ln],
-                                 f=lo.f[ln], r=lo.r[ln])
+            k = pr.nrec
+            lane = engine.make_outputs(k, 0, 0, 0, 0, pr.output_dtype, 0)._replace(
+                q=lo.q[ln, :k], qd=lo.qd[ln, :k], qdd=lo.qdd[ln, :k], x=lo.x[ln, :k],
+                f=lo.f[ln, :k], r=lo.r[ln, :k])
             results[i] = _datasets(pr, lane, seeds[i], as_record)[0]
     for i, pr in single:
         try:
@@ -673,8 +692,8 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
 
 
 def _grid(a: _Prepared) -> tuple[Any, ...]:
-    """What the lanes of one batch share besides the vehicle: steps, record and road grid."""
-    return a.nsteps, a.rec_every, a.dt, a.rd.px0, a.rd.pdx, a.output_dtype
+    """What the lanes of one batch share besides the vehicle: the step and the road grid."""
+    return a.dt, a.rd.px0, a.rd.pdx, a.output_dtype
 
 
 def _same_model(a: _Prepared, b: _Prepared) -> bool:
@@ -686,7 +705,8 @@ def _same_model(a: _Prepared, b: _Prepared) -> bool:
 def _lane_road(preps: Sequence[_Prepared]) -> engine.RoadData:
     """The road data of prepared single runs as the lanes of one batch: their rows one lane
     after the other (a shorter row continued by its last value, where no run reads: each rolls
-    within its own rows), their travel as the lanes' vehicles."""
+    within its own rows), their travel as the lanes' vehicles (a shorter run's held at its
+    end, at rest, for the steps the longest lane runs on)."""
     width = max(p.rd.prof.shape[1] for p in preps)
     prof = np.empty((sum(p.rd.prof.shape[0] for p in preps), width))
     o = 0
@@ -695,12 +715,20 @@ def _lane_road(preps: Sequence[_Prepared]) -> engine.RoadData:
         prof[o:o + r.shape[0], :r.shape[1]] = r
         prof[o:o + r.shape[0], r.shape[1]:] = r[:, -1:]
         o += r.shape[0]
+    # a shorter run's travel held where it ends: its lane goes on at rest on its last point
+    steps = max(p.rd.pos.shape[1] for p in preps)
+    pos = np.empty((len(preps), steps))
+    spd = np.zeros((len(preps), steps))
+    for k, p in enumerate(preps):
+        m = p.rd.pos.shape[1]
+        pos[k, :m] = p.rd.pos[0]
+        pos[k, m:] = p.rd.pos[0, -1]
+        spd[k, :m] = p.rd.spd[0]
     nc = preps[0].rd.offs.shape[0]
     return engine.RoadData(
         prof=prof, px0=preps[0].rd.px0, pdx=preps[0].rd.pdx,
         offs=np.ascontiguousarray(np.concatenate([p.rd.offs for p in preps])),
-        pos=np.ascontiguousarray(np.concatenate([p.rd.pos for p in preps])),
-        spd=np.ascontiguousarray(np.concatenate([p.rd.spd for p in preps])),
+        pos=pos, spd=spd,
         veh=np.repeat(np.arange(len(preps), dtype=np.int64), nc),
         lat=np.ascontiguousarray(np.concatenate([p.rd.lat for p in preps])))
 

@@ -1,7 +1,8 @@
 """One pass of one vehicle over the section, reduced to sums per road point (worker side).
 
 For a pass: assemble the vehicle at its payload (cached per type and payload step), run
-:func:`truckdyn.solve.simulate.simulate` over the run-in and the section at the pass's speed,
+:func:`truckdyn.solve.simulate.simulate` over the run-in and the section at the pass's speed
+(the passes of a chunk that share a type and payload: in the engine's lanes, :func:`lane_runs`),
 and take every tyre's force at the fixed grid points ``x_k`` of the section: the force
 interpolated (linearly in time) at the times the tyre's contact, at ``position(t) + offset``,
 passes ``x_k``. Per wheel (the tyres of one axle on one side; a planar model's axle load is
@@ -202,14 +203,17 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
             "fatigue_strain_out_of_range": out_fat}
 
 
-def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.ndarray]
-             ) -> dict[str, Any]:
-    """Run one pass and add it to ``sums``; its row (never raises: errors become a failed row)."""
+def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.ndarray],
+             ran: Any = None, share: tuple[float, float] = (0.0, 0.0)) -> dict[str, Any]:
+    """Run one pass and add it to ``sums``; its row (never raises: errors become a failed row).
+
+    ``ran``: the pass's run already made in the lanes of a batch (:func:`lane_runs`: its
+    dataset or its error), and ``share`` its part of the batch's wall and CPU time."""
     from truckdyn.errors import TruckdynError
     from truckdyn.solve.simulate import simulate
 
-    t0 = time.perf_counter()
-    c0 = time.process_time()
+    t0 = time.perf_counter() - share[0]
+    c0 = time.process_time() - share[1]
     row = {"pass_id": p["id"], "epoch": p["epoch"], "index": p["index"],
            "vehicle_type": p["type_name"], "payload": p["payload"],
            "overloaded": p["overloaded"], "speed_m_s": p["speed"], "wander_m": p["wander"],
@@ -218,12 +222,14 @@ def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.nda
         model, dt = _model(settings, p["type"], p["payload"])
         prof = _profile(settings)
         grid = np.asarray(settings["grid"])
-        k_out = max(1, int(settings["grid_dx"] / (p["speed"] * dt)))
-        offs = [c.offset for c in model.contacts]
-        distance = float(grid[-1] - prof.x0) + 1.0
-        ds = simulate(model, prof, p["speed"], distance=distance, dt=dt, output_dt=k_out * dt,
-                      check_dt=False, seed=None)
-        del offs
+        if ran is None:
+            ds = simulate(model, prof, p["speed"], distance=_distance(grid, prof), dt=dt,
+                          output_dt=_record_steps(settings, p, dt) * dt, check_dt=False,
+                          seed=None)
+        elif isinstance(ran, Exception):
+            raise ran
+        else:
+            ds = ran
         wheels = wheel_loads(ds, model, grid)
         row.update(reduce_pass(settings, sums, wheels, p, settings["weight"]))
         row.update(status="ok", error="", dt_s=dt)
@@ -235,6 +241,50 @@ def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.nda
     row["cpu_s"] = time.process_time() - c0
     row["finished_at"] = time.time()
     return row
+
+
+def _distance(grid: np.ndarray, prof: Any) -> float:
+    """A pass's travel (m): the run-in and the section, to its last grid point and 1 m on."""
+    return float(grid[-1] - prof.x0) + 1.0
+
+
+def _record_steps(settings: dict[str, Any], p: dict[str, Any], dt: float) -> int:
+    """A pass's steps between records: about one record per grid interval at its speed."""
+    return max(1, int(settings["grid_dx"] / (p["speed"] * dt)))
+
+
+def lane_runs(settings: dict[str, Any], passes: list[dict[str, Any]]
+              ) -> dict[str, tuple[Any, tuple[float, float]]]:
+    """The runs of the passes that can share the engine's lanes: those of one vehicle type at
+    one payload, at least :data:`~truckdyn.solve.lanes.MIN_LANES` of them, integrated by
+    :func:`truckdyn.solve.simulate.simulate_lanes` (each lane its own speed, length and record
+    interval; the same bits as its run one by one). By pass id: its dataset (or its error) and
+    its share of the batch's wall and CPU time. A group that fails as a whole is left out (its
+    passes then run one by one and report their own errors)."""
+    from truckdyn.solve.lanes import MIN_LANES
+    from truckdyn.solve.simulate import simulate_lanes
+
+    groups: dict[tuple[int, float], list[dict[str, Any]]] = {}
+    for p in passes:
+        groups.setdefault((p["type"], p["payload"]), []).append(p)
+    out: dict[str, tuple[Any, tuple[float, float]]] = {}
+    for (k, payload), g in groups.items():
+        if len(g) < MIN_LANES:
+            continue
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        try:
+            model, dt = _model(settings, k, payload)
+            prof = _profile(settings)
+            got = simulate_lanes(model, [prof] * len(g), [p["speed"] for p in g],
+                                 distance=_distance(np.asarray(settings["grid"]), prof), dt=dt,
+                                 output_dt=[_record_steps(settings, p, dt) * dt for p in g],
+                                 check_dt=False, errors="return")
+        except Exception:  # each pass of the group then reports its own error
+            continue
+        share = ((time.perf_counter() - t0) / len(g), (time.process_time() - c0) / len(g))
+        out.update({p["id"]: (ds, share) for p, ds in zip(g, got, strict=True)})
+    return out
 
 
 _STATIC: dict[str, dict[str, Any]] = {}
@@ -282,9 +332,11 @@ def run_chunk(settings: dict[str, Any], passes: list[dict[str, Any]]
     settings = resolve_settings(settings)
     sums = empty_sums(len(settings["vehicles"]), len(settings["grid"]), len(settings["rut_laws"]),
                       len(settings["lateral"]))
-    rows = [run_pass(settings, p, sums) for p in passes]
+    ran = lane_runs(settings, passes)
+    rows = [run_pass(settings, p, sums, *ran.get(p["id"], (None, (0.0, 0.0))))
+            for p in passes]  # in the chunk's order: its sums are the same bits
     return rows, sums
 
 
-__all__ = ["EXPONENTS", "LATERAL", "add_sums", "empty_sums", "reduce_pass", "run_chunk",
-           "run_pass", "wheel_loads"]
+__all__ = ["EXPONENTS", "LATERAL", "add_sums", "empty_sums", "lane_runs", "reduce_pass",
+           "run_chunk", "run_pass", "wheel_loads"]
