@@ -14,6 +14,10 @@ Two measurements, side by side on the same machine:
    speeds and road seeds) through :func:`truckdyn.study.worker.run_scenario` one by one and
    through :func:`truckdyn.study.worker.run_chunk` (which batches them): CPU per scenario from
    the road's generation to the metrics, least of 3, and the metrics compared.
+3. **Road-life passes.** A chunk of ``LANES`` traffic passes of one vehicle type at one payload
+   (each its own speed, so its own number of steps and record interval) through
+   :func:`truckdyn.wear.passes.run_chunk` with and without the lanes; CPU per pass and the
+   chunk's damage sums compared bit for bit.
 """
 
 from __future__ import annotations
@@ -119,6 +123,61 @@ def worker_rows(names: tuple[str, ...], tmp: Path) -> None:
               flush=True)
 
 
+TRAFFIC = """
+name = "bench-batch"
+seed = 3
+[volume]
+vehicles_per_day = 800
+[[vehicles]]
+name = "truck"
+vehicle = "{vehicle}"
+share = 1.0
+speed = {{ distribution = "normal", mean = "72 km/h", std = "4 km/h" }}
+wander = "0.2 m"
+[section]
+start = "50 m"
+length = "200 m"
+grid = "0.25 m"
+[life]
+years = 1
+updates = 1
+passes_per_update = {n}
+[road]
+profile = "C"
+seed = 4
+"""
+
+
+def traffic_rows(names: tuple[str, ...], tmp: Path) -> None:
+    from truckdyn.wear import life
+    from truckdyn.wear import passes as P
+    from truckdyn.wear.traffic import load_traffic
+
+    print(f"{'vehicle':30s} {'one by one':>12s} {'run_chunk':>10s} {'ratio':>6s}  same sums")
+    for name in names:
+        f = tmp / f"{name}-traffic.toml"
+        f.write_text(TRAFFIC.format(vehicle=name, n=LANES))
+        setup = life.prepare(load_traffic(f))
+        prof = setup.profile
+        settings = {**setup.base, "profile": {"x0": prof.x0, "dx": prof.dx,
+                                              "z": np.asarray(prof.z),
+                                              "track_width": prof.track_width},
+                    "profile_key": f"{setup.fingerprint}:0", "weight": 1.0}
+        plan = life.plan_epoch(setup, 0)
+        real = P.lane_runs
+        _, lanes_sums = P.run_chunk(settings, plan)
+        tb = best(lambda s=settings, p=plan: P.run_chunk(s, p), 3) / len(plan)
+        P.lane_runs = lambda *a: {}
+        try:
+            _, one_sums = P.run_chunk(settings, plan)
+            t1 = best(lambda s=settings, p=plan: P.run_chunk(s, p), 3) / len(plan)
+        finally:
+            P.lane_runs = real
+        same = all(np.array_equal(lanes_sums[k], one_sums[k]) for k in one_sums)
+        print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
+              flush=True)
+
+
 def main() -> None:
     import tempfile
 
@@ -134,6 +193,9 @@ def main() -> None:
           "least of 3")
     with tempfile.TemporaryDirectory() as tmp:
         worker_rows(names, Path(tmp))
+        print(f"3. road life: a chunk of {LANES} passes of one type and payload over a 200 m "
+              "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 3")
+        traffic_rows(tuple(n for n in names if n != "quarter-truck"), Path(tmp))
     print("target (issue 16, part 3): throughput ratio >= 2, results identical")
 
 

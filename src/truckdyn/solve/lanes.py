@@ -19,6 +19,10 @@ histories are the same bits as :func:`truckdyn.solve.engine.integrate` gives for
 parameter table), structures (the lanes would load one bridge), the exponential scheme and
 parameters that differ between the lanes (:func:`lanes_supported`); such runs go one per call.
 
+Each lane runs its own number of steps and records at its own interval (road-life passes
+at their own speeds over one section); the loop runs to the longest lane's end, a shorter
+lane going on at rest where nothing reads it.
+
 A lane whose run diverges is stopped at the recorded step where the engine would stop it
 (its ``status`` row, ``[code, step, element]`` as :func:`~truckdyn.solve.engine.integrate`
 writes it) and held at rest from there, so that it costs the others nothing.
