@@ -244,7 +244,7 @@ def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
     t0 = time.perf_counter()
     sc0 = group[0]
     model, dt = get_model(settings, {**sc0, "overrides": split_overrides(sc0["overrides"])[0]})
-    heads = [_result_head(sc) for sc in group]
+    heads = [{**_result_head(sc), "dt_s": dt} for sc in group]
     roads: list[Any] = []
     runs: list[tuple[int, dict[str, Any]]] = []
     for k, sc in enumerate(group):
@@ -258,7 +258,6 @@ def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
                          dt=dt, output_dt=settings["output_dt"], check_dt=False,
                          seeds=[int(sc["seed"]) for _, sc in runs], errors="return")
     for (k, sc), ds in zip(runs, got, strict=True):
-        heads[k]["dt_s"] = dt
         try:
             if isinstance(ds, Exception):
                 raise ds
