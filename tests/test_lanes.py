@@ -173,28 +173,20 @@ road_class = ["C"]
                                           err_msg=v)
 
 
+# one type at one payload (it may share the lanes), every pass at its own speed
 TRAFFIC = """
 name = "lanes"
-seed = 3
-[volume]
-vehicles_per_day = 800
+seed = 5
+life = {{ years = 1, updates = 1, passes_per_update = {n} }}
+road = {{ profile = "D", seed = 9 }}
+section = {{ start = "20 m", length = "24 m", grid = "0.2 m" }}
+volume = {{ vehicles_per_day = 300 }}
+
 [[vehicles]]
 name = "two"
 vehicle = "two-axle-spatial"
 share = 1.0
-speed = {{ distribution = "normal", mean = "72 km/h", std = "4 km/h" }}
-wander = "0.2 m"
-[section]
-start = "25 m"
-length = "30 m"
-grid = "0.25 m"
-[life]
-years = 1
-updates = 1
-passes_per_update = {n}
-[road]
-profile = "C"
-seed = 4
+speed = {{ distribution = "uniform", min = "60 km/h", max = "85 km/h" }}
 """
 
 
