@@ -106,16 +106,39 @@ def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, vm: EngineModel,
     n = qt.shape[0] - 1
     ne = vm.kind.shape[0]
     for e in range(ne):
+        # the row's terms two at a time in one loop over the lanes (the same sums in the same
+        # order as the engine's; each loop over the lanes costs its set-up)
         x0 = vm.x0[e]
-        for ln in range(LANES):
-            xe[e, ln] = x0
-            ve[e, ln] = 0.0
-        for k in range(vm.g_n[e]):
-            c = vm.g_val[e, k]
-            j = np.uint64(vm.g_idx[e, k])
+        gn = vm.g_n[e]
+        k = 0
+        if gn >= 2:
+            c0 = vm.g_val[e, 0]
+            j0 = np.uint64(vm.g_idx[e, 0])
+            c1 = vm.g_val[e, 1]
+            j1 = np.uint64(vm.g_idx[e, 1])
             for ln in range(LANES):
-                xe[e, ln] += c * qt[j, ln]
-                ve[e, ln] += c * vk[j, ln]
+                xe[e, ln] = (x0 + c0 * qt[j0, ln]) + c1 * qt[j1, ln]
+                ve[e, ln] = (0.0 + c0 * vk[j0, ln]) + c1 * vk[j1, ln]
+            k = 2
+        else:
+            for ln in range(LANES):
+                xe[e, ln] = x0
+                ve[e, ln] = 0.0
+        while k + 1 < gn:
+            c0 = vm.g_val[e, k]
+            j0 = np.uint64(vm.g_idx[e, k])
+            c1 = vm.g_val[e, k + 1]
+            j1 = np.uint64(vm.g_idx[e, k + 1])
+            for ln in range(LANES):
+                xe[e, ln] = (xe[e, ln] + c0 * qt[j0, ln]) + c1 * qt[j1, ln]
+                ve[e, ln] = (ve[e, ln] + c0 * vk[j0, ln]) + c1 * vk[j1, ln]
+            k += 2
+        if k < gn:
+            c0 = vm.g_val[e, k]
+            j0 = np.uint64(vm.g_idx[e, k])
+            for ln in range(LANES):
+                xe[e, ln] += c0 * qt[j0, ln]
+                ve[e, ln] += c0 * vk[j0, ln]
         r = vm.rin[e]
         if r >= 0:
             for ln in range(LANES):
@@ -131,7 +154,20 @@ def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, vm: EngineModel,
             sa[ln] = a0
             sb[ln] = 0.0
         t = t0
-        while t + np.uint64(1) < t1:  # the engine's two chains, lane by lane
+        while t + np.uint64(3) < t1:  # the engine's two chains, two terms each a loop
+            h0 = vm.hr_v[t]
+            e0 = np.uint64(vm.hr_e[t])
+            h1 = vm.hr_v[t + np.uint64(1)]
+            e1 = np.uint64(vm.hr_e[t + np.uint64(1)])
+            h2 = vm.hr_v[t + np.uint64(2)]
+            e2 = np.uint64(vm.hr_e[t + np.uint64(2)])
+            h3 = vm.hr_v[t + np.uint64(3)]
+            e3 = np.uint64(vm.hr_e[t + np.uint64(3)])
+            for ln in range(LANES):
+                sa[ln] = (sa[ln] - h0 * fe[e0, ln]) - h2 * fe[e2, ln]
+                sb[ln] = (sb[ln] - h1 * fe[e1, ln]) - h3 * fe[e3, ln]
+            t += np.uint64(4)
+        while t + np.uint64(1) < t1:
             h0 = vm.hr_v[t]
             e0 = np.uint64(vm.hr_e[t])
             h1 = vm.hr_v[t + np.uint64(1)]
@@ -201,9 +237,15 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                 fe: np.ndarray, zb: np.ndarray,
                 sa: np.ndarray, sb: np.ndarray, w: np.ndarray, alive: np.ndarray,
                 rec: np.ndarray, to_rec: np.ndarray, out: LaneOutputs,
-                status: np.ndarray) -> None:
+                status: np.ndarray, flat: tuple) -> None:
     """The step loop of :func:`integrate_lanes` (the engine's, RK4, for every lane; lane
-    ``l`` runs ``nst[l]`` steps and records every ``rev[l]``)."""
+    ``l`` runs ``nst[l]`` steps and records every ``rev[l]``). ``flat``: ``q, qd, qt, vs,
+    acc, st, stt, dst`` as flat rows (per stage), for the stages' and the update's sums in one
+    loop each (over every coordinate or state slot of every lane; a state's padding slots
+    stay zero)."""
+    qf, qdf, qtf, vsf, accf, stf, sttf, dstf = flat
+    nq = (q.shape[0] - 1) * LANES  # the coordinates of every lane, the sink row left out
+    nsl = stf.shape[0]
     n = q.shape[0] - 1
     ne = vm.kind.shape[0]
     nc = zb.shape[2]
@@ -229,22 +271,18 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
         for k in range(4):
             hk = 2 * step + (k + 1) // 2 - h0
             if k == 0:
-                for j in range(n + 1):
-                    for ln in range(LANES):
-                        qt[j, ln] = q[j, ln]
-                        vs[0, j, ln] = qd[j, ln]
-                for ln in range(LANES):
-                    for j in range(nsp):
-                        stt[ln, j] = st[ln, j]
+                for i in range(qf.shape[0]):
+                    qtf[i] = qf[i]
+                    vsf[0, i] = qdf[i]
+                for i in range(nsl):
+                    sttf[i] = stf[i]
             else:
                 c = _C[k] * h
-                for j in range(n):
-                    for ln in range(LANES):
-                        qt[j, ln] = q[j, ln] + c * vs[k - 1, j, ln]
-                        vs[k, j, ln] = qd[j, ln] + c * acc[k - 1, j, ln]
-                for ln in range(LANES):
-                    for j in range(nstate):
-                        stt[ln, j] = st[ln, j] + c * dst[k - 1, ln, j]
+                for i in range(nq):
+                    qtf[i] = qf[i] + c * vsf[k - 1, i]
+                    vsf[k, i] = qdf[i] + c * accf[k - 1, i]
+                for i in range(nsl):
+                    sttf[i] = stf[i] + c * dstf[k - 1, i]
             _rhs_lanes(qt, vs[k], stt, vm, zb[0, hk], zb[1, hk], acc[k], dst[k], xe, ve,
                        fe, sa, sb, w)
             for ln in range(LANES if k == 0 else 0):
@@ -285,16 +323,11 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                 return
         for ln in range(LANES):
             to_rec[ln] -= 1
-        for j in range(n):
-            for ln in range(LANES):
-                q[j, ln] += h / 6.0 * (vs[0, j, ln] + 2.0 * vs[1, j, ln] + 2.0 * vs[2, j, ln]
-                                       + vs[3, j, ln])
-                qd[j, ln] += h / 6.0 * (acc[0, j, ln] + 2.0 * acc[1, j, ln]
-                                        + 2.0 * acc[2, j, ln] + acc[3, j, ln])
-        for ln in range(LANES):
-            for j in range(nstate):
-                st[ln, j] += h / 6.0 * (dst[0, ln, j] + 2.0 * dst[1, ln, j] + 2.0 * dst[2, ln, j]
-                                        + dst[3, ln, j])
+        for i in range(nq):
+            qf[i] += h / 6.0 * (vsf[0, i] + 2.0 * vsf[1, i] + 2.0 * vsf[2, i] + vsf[3, i])
+            qdf[i] += h / 6.0 * (accf[0, i] + 2.0 * accf[1, i] + 2.0 * accf[2, i] + accf[3, i])
+        for i in range(nsl):
+            stf[i] += h / 6.0 * (dstf[0, i] + 2.0 * dstf[1, i] + 2.0 * dstf[2, i] + dstf[3, i])
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -311,14 +344,19 @@ def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndar
     for ln in range(LANES):
         for j in range(nstate):
             st[ln, j] = s_init[j]
+    qt = np.zeros((n + 1, LANES))
+    vs = np.zeros((4, n + 1, LANES))
+    acc = np.zeros((4, n + 1, LANES))
+    stt = np.zeros((LANES, nsp))
+    dst = np.zeros((4, LANES, nsp))
+    flat = (q.reshape(-1), qd.reshape(-1), qt.reshape(-1), vs.reshape((4, -1)),
+            acc.reshape((4, -1)), st.reshape(-1), stt.reshape(-1), dst.reshape((4, -1)))
     _lane_steps(vm, rd, nstate, nsp, s_init, dt, nsteps, rec_every, q, qd, st,
-                np.zeros((n + 1, LANES)), np.zeros((4, n + 1, LANES)),
-                np.zeros((4, n + 1, LANES)), np.zeros((LANES, nsp)),
-                np.zeros((4, LANES, nsp)), np.zeros((ne, LANES)), np.zeros((ne, LANES)),
+                qt, vs, acc, stt, dst, np.zeros((ne, LANES)), np.zeros((ne, LANES)),
                 np.zeros((ne, LANES)), np.zeros((2, ROAD_BLOCK + 1, nc, LANES)),
                 np.zeros(LANES), np.zeros(LANES),
                 np.zeros(6 * LANES), np.ones(LANES, np.int64), np.zeros(LANES, np.int64),
-                np.zeros(LANES, np.int64), out, status)
+                np.zeros(LANES, np.int64), out, status, flat)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
