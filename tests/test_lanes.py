@@ -49,25 +49,31 @@ def _roads(m, n: int, length: float = 260.0, dx: float = 0.05) -> list[RoadProfi
 
 
 def _same(a, b) -> None:
-    va, vb = vars(a), vars(b)
-    assert va.keys() == vb.keys()
-    for k, x in va.items():
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, vb[k], err_msg=k)
+    """Two runs' records hold the same variables and coordinates, bit for bit (a sign of zero
+    included), and the same attributes."""
+    for part in ("data_vars", "coords"):
+        va, vb = getattr(a, part), getattr(b, part)
+        assert va.keys() == vb.keys() and va
+        for k, x in va.items():
+            assert x.dims == vb[k].dims, k
+            assert x.values.tobytes() == vb[k].values.tobytes(), k
+    assert a.attrs.keys() == b.attrs.keys()
+    for k, x in a.attrs.items():
+        assert np.array_equal(x, b.attrs[k]) if isinstance(x, np.ndarray) else x == b.attrs[k], k
 
 
 @pytest.mark.parametrize("name", ["quarter-truck", "two-axle-planar", "truck-trailer-planar",
                                   "three-axle-balanced-spatial"])
 def test_batched_runs_are_their_single_runs_bit_for_bit(name: str, monkeypatch) -> None:
     m = load_vehicle(name)
-    n = lanes.MIN_LANES + 3  # one batch, filled up with copies of its last run
+    n = LANES + lanes.MIN_LANES + 3  # a full batch, and one filled up with copies of its last
     roads = _roads(m, n)
-    speeds = [12.0 + 0.5 * i for i in range(n)]
+    speeds = [12.0 + 0.25 * i for i in range(n)]
     calls = []
     real = lanes.integrate_lanes
     monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(1) or real(*a))
     got = simulate_lanes(m, roads, speeds, 8.0, dt=4e-3, seeds=list(range(n)), as_record=True)
-    assert calls == [1]
+    assert calls == [1, 1]
     for i in range(n):
         one = simulate(m, roads[i], speeds[i], duration=8.0, dt=4e-3, seed=i, as_record=True)
         _same(got[i], one)

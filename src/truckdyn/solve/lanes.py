@@ -106,39 +106,16 @@ def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, vm: EngineModel,
     n = qt.shape[0] - 1
     ne = vm.kind.shape[0]
     for e in range(ne):
-        # the row's terms two at a time in one loop over the lanes (the same sums in the same
-        # order as the engine's; each loop over the lanes costs its set-up)
         x0 = vm.x0[e]
-        gn = vm.g_n[e]
-        k = 0
-        if gn >= 2:
-            c0 = vm.g_val[e, 0]
-            j0 = np.uint64(vm.g_idx[e, 0])
-            c1 = vm.g_val[e, 1]
-            j1 = np.uint64(vm.g_idx[e, 1])
+        for ln in range(LANES):
+            xe[e, ln] = x0
+            ve[e, ln] = 0.0
+        for k in range(vm.g_n[e]):
+            c = vm.g_val[e, k]
+            j = np.uint64(vm.g_idx[e, k])
             for ln in range(LANES):
-                xe[e, ln] = (x0 + c0 * qt[j0, ln]) + c1 * qt[j1, ln]
-                ve[e, ln] = (0.0 + c0 * vk[j0, ln]) + c1 * vk[j1, ln]
-            k = 2
-        else:
-            for ln in range(LANES):
-                xe[e, ln] = x0
-                ve[e, ln] = 0.0
-        while k + 1 < gn:
-            c0 = vm.g_val[e, k]
-            j0 = np.uint64(vm.g_idx[e, k])
-            c1 = vm.g_val[e, k + 1]
-            j1 = np.uint64(vm.g_idx[e, k + 1])
-            for ln in range(LANES):
-                xe[e, ln] = (xe[e, ln] + c0 * qt[j0, ln]) + c1 * qt[j1, ln]
-                ve[e, ln] = (ve[e, ln] + c0 * vk[j0, ln]) + c1 * vk[j1, ln]
-            k += 2
-        if k < gn:
-            c0 = vm.g_val[e, k]
-            j0 = np.uint64(vm.g_idx[e, k])
-            for ln in range(LANES):
-                xe[e, ln] += c0 * qt[j0, ln]
-                ve[e, ln] += c0 * vk[j0, ln]
+                xe[e, ln] += c * qt[j, ln]
+                ve[e, ln] += c * vk[j, ln]
         r = vm.rin[e]
         if r >= 0:
             for ln in range(LANES):
@@ -154,20 +131,7 @@ def _rhs_lanes(qt: np.ndarray, vk: np.ndarray, stt: np.ndarray, vm: EngineModel,
             sa[ln] = a0
             sb[ln] = 0.0
         t = t0
-        while t + np.uint64(3) < t1:  # the engine's two chains, two terms each a loop
-            h0 = vm.hr_v[t]
-            e0 = np.uint64(vm.hr_e[t])
-            h1 = vm.hr_v[t + np.uint64(1)]
-            e1 = np.uint64(vm.hr_e[t + np.uint64(1)])
-            h2 = vm.hr_v[t + np.uint64(2)]
-            e2 = np.uint64(vm.hr_e[t + np.uint64(2)])
-            h3 = vm.hr_v[t + np.uint64(3)]
-            e3 = np.uint64(vm.hr_e[t + np.uint64(3)])
-            for ln in range(LANES):
-                sa[ln] = (sa[ln] - h0 * fe[e0, ln]) - h2 * fe[e2, ln]
-                sb[ln] = (sb[ln] - h1 * fe[e1, ln]) - h3 * fe[e3, ln]
-            t += np.uint64(4)
-        while t + np.uint64(1) < t1:
+        while t + np.uint64(1) < t1:  # the engine's two chains, lane by lane
             h0 = vm.hr_v[t]
             e0 = np.uint64(vm.hr_e[t])
             h1 = vm.hr_v[t + np.uint64(1)]
