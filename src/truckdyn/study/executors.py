@@ -375,7 +375,7 @@ def make_executor(scheduler: str | None = None, cluster: str | None = None,
 def auto_chunk_size(n_todo: int, workers: int, cap: int | None = None) -> int:
     """Scenarios per task: about 4 tasks per worker, at most ``cap`` scenarios each (default
     :data:`~truckdyn.components.base.LANES`: a full batch of the engine's lanes, which a
-    worker runs 1.3-2.2 times as fast as one by one, BENCHMARKS.md)."""
+    worker runs 1.4-2.2 times as fast as one by one, BENCHMARKS.md)."""
     from truckdyn.components.base import LANES
 
     cap = LANES if cap is None else cap
