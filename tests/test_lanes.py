@@ -85,7 +85,7 @@ def test_lanes_of_their_own_lengths_and_records_are_their_single_runs() -> None:
     roads = _roads(m, n)
     speeds = [10.0 + 0.7 * i for i in range(n)]  # each its own steps over the distance
     outs = [4e-3 * (1 + i % 3) for i in range(n)]
-    got = simulate_lanes(m, roads, speeds, distance=120.0, dt=4e-3, output_dt=outs,
+    got = simulate_lanes(m, roads, speeds, distance=120.0, dt=4e-3, output_dt=np.array(outs),
                          as_record=True)
     for i in range(n):
         _same(got[i], simulate(m, roads[i], speeds[i], distance=120.0, dt=4e-3,

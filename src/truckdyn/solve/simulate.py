@@ -616,10 +616,10 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     nr = len(speeds)
 
     def each(value: Any, name: str) -> list[Any]:
-        if isinstance(value, Sequence) and not isinstance(value, str):
-            if len(value) != nr:
+        if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
+            if np.ndim(value) != 1 or len(value) != nr:
                 raise InputError(f"{name}: {len(value)} values for {nr} runs")
-            return list(value)
+            return [v.item() if isinstance(v, np.generic) else v for v in value]
         return [value] * nr
 
     durations = each(duration, "duration")
