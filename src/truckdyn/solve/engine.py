@@ -399,6 +399,33 @@ _C = (0.0, 0.5, 0.5, 1.0)
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def rk4_stage(c: float, k: int, m: int, y: np.ndarray, yd: np.ndarray, vs: np.ndarray,
+              acc: np.ndarray, yt: np.ndarray) -> None:
+    """RK4's stage ``k > 0`` of a second-order system (the first ``m`` entries): coordinates
+    ``yt = y + c vs[k - 1]`` and rates ``vs[k] = yd + c acc[k - 1]`` (``c = c_k h``). The one
+    definition of the stages for this engine and the lanes' (:mod:`truckdyn.solve.lanes`,
+    whose lanes lie in one flat row): the same sums give the same bits."""
+    for i in range(m):
+        yt[i] = y[i] + c * vs[k - 1, i]
+        vs[k, i] = yd[i] + c * acc[k - 1, i]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def rk4_first_order(c: float, k: int, m: int, s: np.ndarray, ds: np.ndarray,
+                    st: np.ndarray) -> None:
+    """RK4's stage ``k > 0`` of first-order states (the first ``m``): ``st = s + c ds[k - 1]``."""
+    for i in range(m):
+        st[i] = s[i] + c * ds[k - 1, i]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
+def rk4_update(h: float, m: int, y: np.ndarray, r: np.ndarray) -> None:
+    """RK4's update of the first ``m`` entries of ``y`` from its four stage rates ``r``."""
+    for i in range(m):
+        y[i] += h / 6.0 * (r[0, i] + 2.0 * r[1, i] + 2.0 * r[2, i] + r[3, i])
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH, **RHS_OPTIONS)
 def _project(xs: StiffStep, a: np.ndarray, b: np.ndarray, c: np.ndarray,
              out: np.ndarray, wk: Work) -> None:
     """``out = W (a, b, c)``: the fast modes' coefficients of a vector whose coordinate, rate
@@ -772,11 +799,8 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                     ev[0, m] = etad[m]
             else:
                 c = _C[k] * h
-                for j in range(n):
-                    qt[j] = q[j] + c * vs[k - 1, j]
-                    vs[k, j] = qd[j] + c * acc[k - 1, j]
-                for j in range(nstate):
-                    stt[j] = st[j] + c * dst[k - 1, j]
+                rk4_stage(c, k, n, q, qd, vs, acc, qt)
+                rk4_first_order(c, k, nstate, st, dst, stt)
                 if xs is not None:
                     _exp_stage(k, h, xs, st, qt, vs, stt, wk)
                 for m in range(nm):
@@ -850,11 +874,9 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
         to_rec -= 1
         if xs is not None:
             _exp_diagonal_end(xs, st, wk)
-        for j in range(n):
-            q[j] += h / 6.0 * (vs[0, j] + 2.0 * vs[1, j] + 2.0 * vs[2, j] + vs[3, j])
-            qd[j] += h / 6.0 * (acc[0, j] + 2.0 * acc[1, j] + 2.0 * acc[2, j] + acc[3, j])
-        for j in range(nstate):
-            st[j] += h / 6.0 * (dst[0, j] + 2.0 * dst[1, j] + 2.0 * dst[2, j] + dst[3, j])
+        rk4_update(h, n, q, vs)
+        rk4_update(h, n, qd, acc)
+        rk4_update(h, nstate, st, dst)
         if xs is not None:
             _exp_update(h, xs, q, qd, st, wk)
             if xs.sflag != 0:

@@ -39,7 +39,18 @@ from truckdyn import _jitcache
 from truckdyn.components.base import LANES, MAXSTATE
 from truckdyn.components.dispatch import element_eval_at, element_lanes
 from truckdyn.components.kernels import NO_NRT
-from truckdyn.solve.engine import DIVERGED, FASTMATH, OK, EngineModel, RoadData, _road
+from truckdyn.solve.engine import (
+    _C,
+    DIVERGED,
+    FASTMATH,
+    OK,
+    EngineModel,
+    RoadData,
+    _road,
+    rk4_first_order,
+    rk4_stage,
+    rk4_update,
+)
 
 _jitcache.refresh(__file__)
 
@@ -189,10 +200,6 @@ def _rest(ln: int, n: int, nstate: int, nsp: int, s_init: np.ndarray, q: np.ndar
         dst[0, ln, j] = 0.0
 
 
-#: RK4's stage offsets (the engine's)
-_C = (0.0, 0.5, 0.5, 1.0)
-
-
 @njit(cache=True, fastmath=FASTMATH, **_OPTIONS)
 def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np.ndarray,
                 dt: float, nst: np.ndarray, rev: np.ndarray, q: np.ndarray, qd: np.ndarray,
@@ -242,11 +249,8 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                     sttf[i] = stf[i]
             else:
                 c = _C[k] * h
-                for i in range(nq):
-                    qtf[i] = qf[i] + c * vsf[k - 1, i]
-                    vsf[k, i] = qdf[i] + c * accf[k - 1, i]
-                for i in range(nsl):
-                    sttf[i] = stf[i] + c * dstf[k - 1, i]
+                rk4_stage(c, k, nq, qf, qdf, vsf, accf, qtf)
+                rk4_first_order(c, k, nsl, stf, dstf, sttf)
             _rhs_lanes(qt, vs[k], stt, vm, zb[0, hk], zb[1, hk], acc[k], dst[k], xe, ve,
                        fe, sa, sb, w)
             for ln in range(LANES if k == 0 else 0):
@@ -287,11 +291,9 @@ def _lane_steps(vm: EngineModel, rd: RoadData, nstate: int, nsp: int, s_init: np
                 return
         for ln in range(LANES):
             to_rec[ln] -= 1
-        for i in range(nq):
-            qf[i] += h / 6.0 * (vsf[0, i] + 2.0 * vsf[1, i] + 2.0 * vsf[2, i] + vsf[3, i])
-            qdf[i] += h / 6.0 * (accf[0, i] + 2.0 * accf[1, i] + 2.0 * accf[2, i] + accf[3, i])
-        for i in range(nsl):
-            stf[i] += h / 6.0 * (dstf[0, i] + 2.0 * dstf[1, i] + 2.0 * dstf[2, i] + dstf[3, i])
+        rk4_update(h, nq, qf, vsf)
+        rk4_update(h, nq, qdf, accf)
+        rk4_update(h, nsl, stf, dstf)
 
 
 @njit(cache=True, fastmath=FASTMATH)
