@@ -94,6 +94,21 @@ def test_lanes_of_their_own_lengths_and_records_are_their_single_runs() -> None:
         simulate_lanes(m, roads, speeds, distance=120.0, output_dt=outs[:2])
 
 
+def test_lanes_take_quantities_with_units_as_simulate_does() -> None:
+    m = load_vehicle("two-axle-planar")
+    n = lanes.MIN_LANES
+    roads = _roads(m, n)
+    got = simulate_lanes(m, roads, ["54 km/h"] * n, "5 s", dt="4 ms", output_dt="8 ms",
+                         as_record=True)
+    _same(got[2], simulate(m, roads[2], 15.0, duration=5.0, dt=4e-3, output_dt=8e-3,
+                           as_record=True))
+    bad = simulate_lanes(m, roads, ["54 km/h"] * (n - 1) + ["1+1 km/h"], "5 s", dt="4 ms",
+                         as_record=True, errors="return")
+    assert isinstance(bad[-1], InputError) and str(bad[-1]).startswith(f"run {n - 1}: speed")
+    with pytest.raises(InputError, match="run 0: dt"):
+        simulate_lanes(m, roads, [15.0] * n, 5.0, dt="auto")
+
+
 def test_a_diverging_lane_stops_alone_with_its_single_runs_error() -> None:
     m = load_vehicle("two-axle-planar")
     n = lanes.MIN_LANES

@@ -633,12 +633,18 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
             raise exc
         results[i] = exc
 
+    from truckdyn.solve.run_args import normalize_run_args
+
     preps: list[tuple[int, _Prepared]] = []
     for i, (prof, u) in enumerate(zip(profiles, speeds, strict=True)):
-        try:
-            preps.append((i, _prepare([VehicleRun(model, u)], prof, durations[i],
-                                      distances[i], dt, output_dts[i], check_dt and not preps,
-                                      output_dtype, None, "rk4")))
+        try:  # the unit rule and the checks of simulate, run by run
+            a = normalize_run_args(prof, u, durations[i], distances[i], dt, output_dts[i],
+                                   output_dtype, model=model)
+            preps.append((i, _prepare([VehicleRun(model, a.speed)], a.profile, a.duration,
+                                      a.distance, a.dt, a.output_dt, check_dt and not preps,
+                                      a.output_dtype, None, "rk4")))
+        except InputError as exc:  # named by its run
+            failed(i, InputError(f"run {i}: {exc}"))
         except TruckdynError as exc:
             failed(i, exc)
     if not preps:
