@@ -182,11 +182,19 @@ def run_scenario(settings: dict[str, Any], sc: dict[str, Any]) -> dict[str, Any]
             out["dt_s"] = float(ds.attrs["dt_s"])
         else:
             ds = simulate(model, prof, sc["speed"], dt=dt, output_dt=settings["output_dt"],
-                          check_dt=False, seed=int(sc["seed"]), **length, **kw)
+                          check_dt=False, seed=int(sc["seed"]), as_record=_as_record(settings),
+                          **length, **kw)
         _result_body(settings, sc, ds, out)
     except Exception as exc:
         _result_failed(out, exc)
     return _result_tail(out, time.perf_counter() - t0)
+
+
+def _as_record(settings: dict[str, Any]) -> bool:
+    """Whether a scenario's run may stay a :class:`~truckdyn.solve.record.RunRecord` (its
+    metrics are the same numbers; no xarray dataset is built): when the study keeps no
+    histories."""
+    return not settings.get("keep")
 
 
 def _result_head(sc: dict[str, Any]) -> dict[str, Any]:
@@ -256,7 +264,8 @@ def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
             _result_failed(heads[k], exc)
     got = simulate_lanes(model, roads, [sc["speed"] for _, sc in runs], sc0["duration"],
                          dt=dt, output_dt=settings["output_dt"], check_dt=False,
-                         seeds=[int(sc["seed"]) for _, sc in runs], errors="return")
+                         seeds=[int(sc["seed"]) for _, sc in runs], errors="return",
+                         as_record=_as_record(settings))
     for (k, sc), ds in zip(runs, got, strict=True):
         try:
             if isinstance(ds, Exception):
