@@ -525,3 +525,25 @@ def test_rows_of_h_sum_to_the_dense_product() -> None:
     np.testing.assert_array_equal(vm.hr_e, np.concatenate([pa.hr_e, pb.hr_e + pa.kind.size]))
     np.testing.assert_array_equal(vm.hr_v, np.concatenate([pa.hr_v, pb.hr_v]))
     np.testing.assert_array_equal(vm.g_n, np.concatenate([pa.g_n, pb.g_n]))
+
+
+@pytest.mark.parametrize("output_dtype", ["float64", "float32"])
+def test_point_histories_are_the_coordinate_combinations(output_dtype: str) -> None:
+    """Each point's acceleration and displacement is its row of coordinate coefficients
+    (``model.points``) applied to the coordinate histories, summed in the row's order: the
+    same bits as the numpy sums written out here."""
+    m = load_vehicle("five-axle-artic-spatial")
+    road = generate_profile(road_class="C", length=200.0, n_tracks=2, track_width=2.0, seed=5)
+    ds = simulate(m, road, 20.0, duration=4.0, dt=4e-3, output_dtype=output_dtype,
+                  as_record=True)
+    q = ds["displacement"].values.astype(float)
+    qdd = ds["acceleration"].values.astype(float)
+    assert len(m.points) >= 4
+    for name, row in m.points.items():
+        acc = np.zeros(q.shape[0])
+        disp = np.zeros(q.shape[0])
+        for j, c in row.items():
+            acc += c * qdd[:, j]
+            disp += c * q[:, j]
+        assert np.array_equal(ds[f"accel_{name}"].values, acc), name
+        assert np.array_equal(ds[f"disp_{name}"].values, disp), name

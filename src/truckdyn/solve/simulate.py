@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit
 
 from truckdyn.errors import ConvergenceError, InputError
 from truckdyn.solve import engine
@@ -903,6 +904,33 @@ def build_dataset(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarra
     return run_record(model, profile, t, q, qd, qdd, xe, fe, road, meta, extra).to_dataset()
 
 
+def _point_table(model: VehicleModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points' coordinate combinations (``model.points``) as rows ``ptr`` of ``(idx,
+    coef)`` pairs, in the rows' order."""
+    ptr = [0]
+    idx: list[int] = []
+    coef: list[float] = []
+    for row in model.points.values():
+        idx += [int(j) for j in row]
+        coef += [float(c) for c in row.values()]
+        ptr.append(len(idx))
+    return np.array(ptr, np.int64), np.array(idx, np.int64), np.array(coef, float)
+
+
+@njit(cache=True)
+def _point_rows(a: np.ndarray, ptr: np.ndarray, idx: np.ndarray, coef: np.ndarray,
+                out: np.ndarray) -> None:
+    """``out[k, t] = sum_i coef[i] a[t, idx[i]]`` over row ``k``'s pairs, in their order, from
+    0 (each product and sum rounded, no fused multiply-add: the bits of the numpy row sums this
+    replaced); ``a`` is a ``(time, dof)`` history (float32 or float64), ``out`` float64."""
+    for t in range(a.shape[0]):
+        for k in range(out.shape[0]):
+            acc = 0.0
+            for i in range(ptr[k], ptr[k + 1]):
+                acc += coef[i] * np.float64(a[t, idx[i]])
+            out[k, t] = acc
+
+
 def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
                qd: np.ndarray, qdd: np.ndarray, xe: np.ndarray, fe: np.ndarray,
                road: np.ndarray, meta: dict[str, Any],
@@ -935,17 +963,14 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
         "road": (("time", "contact"), road, {"units": "m",
                                              "long_name": "road elevation under contact"}),
     }
-    if model.points:  # rows (point, time), each contiguous, from the coordinates' rows
-        # (one transposed copy each); no BLAS product: OpenBLAS's threads would spin on for
-        # milliseconds after it, doubling the CPU time of a short run
-        qdd_t = np.ascontiguousarray(qdd.T, dtype=float)
-        q_t = np.ascontiguousarray(q.T, dtype=float)
-        accs = np.zeros((len(model.points), t.size))
-        disps = np.zeros((len(model.points), t.size))
-        for k, row in enumerate(model.points.values()):
-            for j, c in row.items():
-                accs[k] += c * qdd_t[j]
-                disps[k] += c * q_t[j]
+    if model.points:  # rows (point, time), each contiguous, straight from the (time, dof)
+        # histories (no transposed copies; no BLAS product: OpenBLAS's threads would spin on
+        # for milliseconds after it, doubling the CPU time of a short run)
+        ptr, idx, coef = _point_table(model)
+        accs = np.empty((len(model.points), t.size))
+        disps = np.empty((len(model.points), t.size))
+        _point_rows(qdd, ptr, idx, coef, accs)
+        _point_rows(q, ptr, idx, coef, disps)
         for k, pname in enumerate(model.points):
             data[f"accel_{pname}"] = ("time", accs[k], {"units": "m/s^2", "long_name":
                                                         f"vertical acceleration at {pname}"})
