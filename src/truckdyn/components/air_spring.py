@@ -67,7 +67,8 @@ import numpy as np
 from numba import njit
 
 from truckdyn.components import kinds, registry
-from truckdyn.components.base import V_MAX, ElementBase, Linearization, pack
+from truckdyn.components.base import LANES, V_MAX, ElementBase, Linearization, pack
+from truckdyn.components.lane_math import fma, pow_nonneg, sqrt_ieee
 from truckdyn.components.registry import Param, register
 from truckdyn.errors import InputError
 
@@ -88,38 +89,106 @@ SLOTS = ("area", "area_gradient", "volume", "p_atm", "n", "p0/rho0^n", "reservoi
 
 # --------------------------------------------------------------------------- compiled kernel
 @njit(cache=True, inline="always")
+def _air_spring_at(x: float, m_b: float, m_r: float, a0: float, a1: float, v0: float,
+                   p_atm: float, n: float, k: float, ivr: float, lam: float, orif: float,
+                   trans2: float, fill: float, exhaust: float, band: float, iopen: float,
+                   supply: float, reservoir: bool, valve: bool) -> tuple[float, float, float]:
+    """``(F, dm_b/dt, dm_r/dt)`` of :class:`AirSpring` from plain numbers (the row's slots,
+    :data:`SLOTS`; ``reservoir`` and ``valve`` whether it has them), shared by the kernel and its
+    lane form so that both compute the same bits. The polytropic law's power is
+    :func:`~truckdyn.components.lane_math.pow_nonneg` (libm's ``pow`` does not vectorise).
+
+    Every product that feeds a sum is an explicit multiply-add
+    (:func:`~truckdyn.components.lane_math.fma`): left to the compiler, the lanes (the case
+    known, the row's numbers hoisted out of the loop) and the engine's one run (the case a
+    branch) fused different ones, and a lane's last digit differed from its single run's."""
+    z = -x
+    area = fma(a1, z, a0)
+    vb = fma(-z, fma(0.5 * a1, z, a0), v0)
+    rho_b = m_b / vb
+    r_b = pow_nonneg(rho_b, n)
+    gauge = fma(k, r_b, -p_atm)  # p_b - p_atm
+    mdot = 0.0
+    if reservoir:
+        rho_r = m_r * ivr
+        dp = fma(k, r_b, -(k * pow_nonneg(rho_r, n)))  # p_b - p_r
+        rho_m = 0.5 * (rho_b + rho_r)
+        root = sqrt_ieee(fma(4.0 * orif * rho_m, sqrt_ieee(fma(dp, dp, trans2)), lam * lam))
+        mdot = 2.0 * rho_m * dp / (lam + root)
+    d_b = -mdot
+    if valve:  # exhausting above the band, filling below it; written with selects only
+        high = x > band
+        u = min(1.0, ((x - band) if high else (-x - band)) * iopen)
+        dpv = gauge if high else fma(-k, r_b, supply)
+        on = (high or x < -band) and dpv > 0.0
+        d_b = fma((-exhaust if high else fill) * u if on else 0.0, dpv if on else 0.0, -mdot)
+    return -gauge * area, d_b, mdot
+
+
+@njit(cache=True, inline="always")
+def _air_spring_row(p: np.ndarray, e: int, x: float, m_b: float, m_r: float,
+                    reservoir: bool, valve: bool) -> tuple[float, float, float]:
+    """:func:`_air_spring_at` with the slots of row ``e``."""
+    return _air_spring_at(x, m_b, m_r, p[e, 0], p[e, 1], p[e, 2], p[e, 3], p[e, 4], p[e, 5],
+                          p[e, 15], p[e, 7], p[e, 8], p[e, 9], p[e, 10], p[e, 11], p[e, 12],
+                          p[e, 13], p[e, 14], reservoir, valve)
+
+
+@njit(cache=True, inline="always")
 def air_spring_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
                          ds: np.ndarray) -> float:
     """Force and gas-mass rates of :class:`AirSpring` (row :data:`SLOTS`, states ``m_b, m_r``)."""
-    z = -x
-    area = p[e, 0] + p[e, 1] * z
-    vb = p[e, 2] - z * (p[e, 0] + 0.5 * p[e, 1] * z)
-    rho_b = s[o] / vb
-    pb = p[e, 5] * rho_b ** p[e, 4]
-    mdot = 0.0
-    if p[e, 6] > 0.0:
-        rho_r = s[o + 1] * p[e, 15]
-        dp = pb - p[e, 5] * rho_r ** p[e, 4]
-        rho_m = 0.5 * (rho_b + rho_r)
-        lam = p[e, 7]
-        root = math.sqrt(lam * lam + 4.0 * p[e, 8] * rho_m * math.sqrt(dp * dp + p[e, 9]))
-        mdot = 2.0 * rho_m * dp / (lam + root)
-    valve = 0.0
-    if p[e, 10] > 0.0:
-        band = p[e, 12]
-        if x > band:
-            u = min(1.0, (x - band) * p[e, 13])
-            dpv = pb - p[e, 3]
-            if dpv > 0.0:
-                valve = -p[e, 11] * u * dpv
-        elif x < -band:
-            u = min(1.0, (-x - band) * p[e, 13])
-            dpv = p[e, 14] - pb
-            if dpv > 0.0:
-                valve = p[e, 10] * u * dpv
-    ds[o] = valve - mdot
-    ds[o + 1] = mdot
-    return -(pb - p[e, 3]) * area
+    f, d_b, d_r = _air_spring_row(p, e, x, s[o], s[o + 1], p[e, 6] > 0.0, p[e, 10] > 0.0)
+    ds[o] = d_b
+    ds[o + 1] = d_r
+    return f
+
+
+@njit(cache=True, inline="always")
+def _air_spring_lanes(p: np.ndarray, e: int, W: np.ndarray, reservoir: bool, valve: bool
+                      ) -> None:
+    for l in range(LANES):
+        f, d_b, d_r = _air_spring_row(p, e, W[2 * LANES + l], W[l], W[LANES + l], reservoir,
+                                      valve)
+        W[3 * LANES + l] = d_b
+        W[4 * LANES + l] = d_r
+        W[5 * LANES + l] = f
+
+
+@njit(cache=True, inline="always")
+def air_spring_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np.ndarray,
+                        o: int, DS: np.ndarray, F: np.ndarray, W: np.ndarray) -> None:
+    """:func:`air_spring_kernel_at` for the :data:`~truckdyn.components.base.LANES` lanes of a
+    batch (:mod:`truckdyn.solve.lanes`; the arguments of
+    :func:`~truckdyn.components.dampers.besinger_lanes_at`), the same bits lane by lane.
+
+    Arranged so that the compiler runs the lanes in vector registers: the states and
+    deflections are copied into the flat scratch row ``W`` first and the rates and forces out
+    of it last, so that the loop that computes reads and writes parts of one row that the
+    compiler can tell apart (it does not vectorise a loop that reads the strided rows of ``S``
+    and writes those of ``DS``, and inside the engine it did not take the vector path for one
+    that reads ``X`` and writes ``F``); and the loop is written out for each combination of
+    reservoir and valve (as the kernel is), so that neither branch is taken in every lane and
+    masked.
+    """
+    for l in range(LANES):
+        W[l] = S[l, o]
+        W[LANES + l] = S[l, o + 1]
+        W[2 * LANES + l] = X[e, l]
+    reservoir = p[e, 6] > 0.0
+    valve = p[e, 10] > 0.0
+    if reservoir and valve:
+        _air_spring_lanes(p, e, W, True, True)
+    elif reservoir:
+        _air_spring_lanes(p, e, W, True, False)
+    elif valve:
+        _air_spring_lanes(p, e, W, False, True)
+    else:
+        _air_spring_lanes(p, e, W, False, False)
+    for l in range(LANES):
+        DS[l, o] = W[3 * LANES + l]
+        DS[l, o + 1] = W[4 * LANES + l]
+        F[e, l] = W[5 * LANES + l]
 
 
 # --------------------------------------------------------------------------- helpers
@@ -688,7 +757,7 @@ register(registry.ModelSpec(
      Param("valve_opening", "m", "levelling valve: height error beyond the band to full opening"),
      Param("supply_pressure", "Pa", "levelling valve: gauge pressure of the air supply")),
     SLOTS, "air spring: polytropic gas, effective area, optional reservoir and levelling valve",
-    examples=_examples, sample=_sample))
+    examples=_examples, sample=_sample, lanes=air_spring_lanes_at))
 
 __all__ = [
     "DEFAULT_AIR_SPRING",
@@ -697,5 +766,6 @@ __all__ = [
     "R_AIR",
     "AirSpring",
     "air_spring_kernel_at",
+    "air_spring_lanes_at",
     "gas_stiffness",
 ]

@@ -44,13 +44,18 @@ MAXSTATE = 3
 #: Lanes of a batch (:mod:`truckdyn.solve.lanes`): runs of one vehicle integrated side by side,
 #: a compile-time constant so that every loop over them is one vector of 8 doubles (AVX-512)
 LANES = 32
+#: Length of the scratch row ``W`` a lane form may use (:mod:`truckdyn.solve.lanes`)
+LANE_SCRATCH = 8 * LANES
 #: LLVM fast-math flags of the element kernels and of every loop over them (the engines,
-#: :mod:`truckdyn.solve.engine` and :mod:`truckdyn.solve.lanes`): contraction (FMA), no signed
-#: zeros, reciprocals; no reassociation and no 'nnan'/'ninf' (see the engine). A kernel that is
-#: a called function rather than inlined states them itself: numba compiles a callee without
-#: flags of its own with those of the first caller in the process, so that its bits would
-#: depend on which caller ran first.
-KERNEL_FASTMATH = {"contract", "nsz", "arcp"}
+#: :mod:`truckdyn.solve.engine` and :mod:`truckdyn.solve.lanes`): contraction (FMA) and no
+#: signed zeros; no reassociation, no 'nnan'/'ninf' (see the engine) and no 'arcp'
+#: (reciprocals): with it, a division by a number that does not change in a loop over the
+#: lanes became a multiplication by its reciprocal there, and not in the single run, so a
+#: lane's last digit differed (the kernels precompute the reciprocals they need in their rows).
+#: A kernel that is a called function rather than inlined states them itself: numba compiles
+#: a callee without flags of its own with those of the first caller in the process, so that
+#: its bits would depend on which caller ran first.
+KERNEL_FASTMATH = {"contract", "nsz"}
 #: Deflection rate (m/s) up to which :meth:`ForceElement.time_constant` bounds an element's
 #: fastest relaxation (the time-step check uses it).
 V_MAX = 1.0

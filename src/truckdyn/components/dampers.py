@@ -44,6 +44,7 @@ from truckdyn.components.base import (
     memoryless_linearization,
     pack,
 )
+from truckdyn.components.lane_math import fma, sqrt_ieee
 from truckdyn.components.registry import Param, register
 from truckdyn.errors import InputError
 
@@ -501,12 +502,12 @@ def _besinger_start_at(p: np.ndarray, e: int, f: float) -> tuple[float, float, f
         cs = p[e, _B_CC]
         lo = f / p[e, _B_CMIN]
         hi = f / p[e, _B_CMAX]
-    d = c2 * c2 + 4.0 * c1 * phi
-    q = 2.0 * phi / (c2 + math.sqrt(d)) if d > 0.0 else phi / c2
+    d = fma(4.0 * c1, phi, c2 * c2)
+    q = 2.0 * phi / (c2 + sqrt_ieee(d)) if d > 0.0 else phi / c2
     if abs(q) > 1.0:
-        d2 = phi * phi + 2.0 * sg * c1 * cs
+        d2 = fma(phi, phi, 2.0 * sg * c1 * cs)
         if d2 > 0.0:
-            q = sg * (abs(phi) + math.sqrt(d2)) / (2.0 * cs)
+            q = sg * (abs(phi) + sqrt_ieee(d2)) / (2.0 * cs)
     v = q * alpha
     if not (lo <= v <= hi):
         v = 0.5 * (lo + hi)
@@ -523,17 +524,17 @@ def _besinger_halley_at(p: np.ndarray, e: int, f: float, v: float, lo: float, hi
     c1 = p[e, _B_C1]
     c2 = p[e, _B_C2]
     q = v * ia
-    r = 1.0 / math.sqrt(1.0 + q * q)
+    r = 1.0 / sqrt_ieee(fma(q, q, 1.0))
     t = q * r
-    res = v * (c1 * t + c2) - f
+    res = fma(v, fma(c1, t, c2), -f)
     if res > 0.0:
         hi = min(hi, v)
     else:
         lo = max(lo, v)
     r2 = r * r
-    g1 = c2 + c1 * t * (1.0 + r2)
-    g2 = c1 * r2 * r * (1.0 + r2 * (1.0 - 2.0 * q * q)) * ia
-    den = 2.0 * g1 * g1 - res * g2
+    g1 = fma(c1 * t, 1.0 + r2, c2)
+    g2 = c1 * r2 * r * fma(r2, fma(-2.0 * q, q, 1.0), 1.0) * ia
+    den = fma(2.0 * g1, g1, -(res * g2))
     if den > 0.0:
         vn = v - 2.0 * res * g1 / den
     else:
@@ -565,7 +566,7 @@ def besinger_vd_at(p: np.ndarray, e: int, f: float) -> float:
     :func:`besinger_lanes_at` runs across lanes, so both give the same bits.
     """
     if f >= p[e, _B_FHI]:
-        return p[e, _B_VLIM] + (f - p[e, _B_FHI]) * p[e, _B_ICB]
+        return fma(f - p[e, _B_FHI], p[e, _B_ICB], p[e, _B_VLIM])
     if f >= p[e, _B_FLO]:
         return p[e, _B_VLIM]
     v, lo, hi, tol = _besinger_start_at(p, e, f)
@@ -593,7 +594,7 @@ def besinger_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray,
     ``F = k1 y + k2 y^3``; ``dy/dt = v - v_d`` with ``Fc(v_d) = F`` (:func:`besinger_vd`).
     """
     y = s[o + 0]
-    f = y * (p[e, _B_K1] + p[e, _B_K2] * y * y)
+    f = y * fma(p[e, _B_K2] * y, y, p[e, _B_K1])
     ds[o + 0] = v - besinger_vd_at(p, e, f)
     return f
 
@@ -604,8 +605,11 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
     """:func:`besinger_kernel_at` for the :data:`~truckdyn.components.base.LANES` lanes of a
     batch (:mod:`truckdyn.solve.lanes`): element ``e``'s deflection and rate of lane ``l`` in
     ``X[e, l]``, ``V[e, l]``, its state in ``S[l, o]``, its rate into ``DS[l, o]``, its force
-    into ``F[e, l]``; ``W`` is a scratch row of ``6 LANES`` (a flat row: the compiler then
-    sees that its parts are apart).
+    into ``F[e, l]``; ``W`` is a scratch row of :data:`~truckdyn.components.base.LANE_SCRATCH`
+    (a flat row: the compiler then sees that its parts are apart). The states come into it and
+    the forces out of it in loops of their own: inside the engine the compiler did not take
+    the vector path of a loop that reads the strided rows of ``S`` or writes ``F`` beside
+    ``W`` (its run-time overlap checks).
 
     The same arithmetic as :func:`besinger_vd_at` (its start and Halley step), arranged so that
     a compiler can run the lanes side by side in vector registers: every lane's start, then
@@ -619,15 +623,17 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
     icb = p[e, _B_ICB]
     k1 = p[e, _B_K1]
     k2 = p[e, _B_K2]
+    for l in range(LANES):  # the states into the scratch row (see the docstring)
+        W[6 * LANES + l] = S[l, o]
     nact = 0
     for l in range(LANES):
-        y = S[l, o]
-        f = y * (k1 + k2 * y * y)
-        F[e, l] = f
+        y = W[6 * LANES + l]
+        f = y * fma(k2 * y, y, k1)
+        W[7 * LANES + l] = f
         v, lo, hi, tol = _besinger_start_at(p, e, f)
         top = f >= fhi
         act = not top and not f >= flo
-        W[l] = vlim + (f - fhi) * icb if top else vlim
+        W[l] = fma(f - fhi, icb, vlim) if top else vlim
         W[1 * LANES + l] = v
         W[2 * LANES + l] = lo
         W[3 * LANES + l] = hi
@@ -641,8 +647,8 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
         for l in range(LANES):
             a = W[5 * LANES + l] != 0.0
             v = W[1 * LANES + l]
-            vn, lo, hi, exact = _besinger_halley_at(p, e, F[e, l], v, W[2 * LANES + l],
-                                                    W[3 * LANES + l])
+            vn, lo, hi, exact = _besinger_halley_at(p, e, W[7 * LANES + l], v,
+                                                    W[2 * LANES + l], W[3 * LANES + l])
             done = exact or abs(vn - v) <= W[4 * LANES + l]
             go = a and not done
             W[l] = (v if exact else vn) if (a and done) else W[l]
@@ -655,6 +661,7 @@ def besinger_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: np
         # a lane still going after the last iteration takes its last step
         vd = W[1 * LANES + l] if W[5 * LANES + l] != 0.0 else W[l]
         DS[l, o] = V[e, l] - vd
+        F[e, l] = W[7 * LANES + l]
 
 
 @njit(cache=True, fastmath=False)

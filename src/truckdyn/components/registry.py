@@ -95,9 +95,10 @@ class ModelSpec:
     sample: Callable[[np.random.Generator, Any], tuple[float, float, np.ndarray]] | None = None
     #: build the element from parsed keyword arguments (default: ``cls(**kw)``)
     build: Callable[[dict[str, Any]], Any] | None = None
-    #: the kernel's form for the lanes of a batch (``lanes(p, e, X, V, S, o, ns, DS, F, W,
-    #: L)``, :mod:`truckdyn.solve.lanes`), for a kernel whose loop or early returns keep a
-    #: compiler from running it across lanes as it stands; default: ``kernel`` lane by lane
+    #: the kernel's form for the lanes of a batch (``lanes(p, e, X, V, S, o, DS, F, W)``,
+    #: :mod:`truckdyn.solve.lanes`), for a kernel whose loop, early returns or state access
+    #: keep a compiler from running it across lanes as it stands; default: ``kernel`` lane by
+    #: lane
     lanes: Callable[..., None] | None = None
 
     @property

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from truckdyn import _jitcache
-from truckdyn.components.base import LANES, MAXSTATE
+from truckdyn.components.base import LANE_SCRATCH, LANES, MAXSTATE
 from truckdyn.components.dispatch import element_eval_at, element_lanes
 from truckdyn.components.kernels import NO_NRT
 from truckdyn.solve.engine import (
@@ -321,7 +321,7 @@ def _integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndar
                 qt, vs, acc, stt, dst, np.zeros((ne, LANES)), np.zeros((ne, LANES)),
                 np.zeros((ne, LANES)), np.zeros((2, ROAD_BLOCK + 1, nc, LANES)),
                 np.zeros(LANES), np.zeros(LANES),
-                np.zeros(6 * LANES), np.ones(LANES, np.int64), np.zeros(LANES, np.int64),
+                np.zeros(LANE_SCRATCH), np.ones(LANES, np.int64), np.zeros(LANES, np.int64),
                 np.zeros(LANES, np.int64), out, status, flat)
 
 
@@ -337,10 +337,14 @@ def _lanes_and_singles(kind: int, p: np.ndarray, x: np.ndarray, v: np.ndarray, s
         ve[0, ln] = v[ln]
         for j in range(MAXSTATE):
             st[ln, j] = s[ln, j]
-    element_lanes(kind, p, 0, xe, ve, st, 0, ds, fe, np.zeros(6 * LANES))
+    element_lanes(kind, p, 0, xe, ve, st, 0, ds, fe, np.zeros(LANE_SCRATCH))
+    kinds = np.full(LANES, kind)
     for ln in range(LANES):
         f[ln] = fe[0, ln]
-        f1[ln] = element_eval_at(kind, p, 0, x[ln], v[ln], st[ln], 0, ds1[ln])
+        # the kernel code read at every point, as the engine reads it at every element: the
+        # compiler then cannot specialise this loop to one kernel and run its points in
+        # vector registers, which the engine does not do either
+        f1[ln] = element_eval_at(kinds[ln], p, 0, x[ln], v[ln], st[ln], 0, ds1[ln])
 
 
 def lanes_and_singles(kind: int, row: np.ndarray, x: np.ndarray, v: np.ndarray, s: np.ndarray
