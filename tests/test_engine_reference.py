@@ -11,8 +11,12 @@ rate jumps at each point. When a tyre's position at a stage time falls exactly o
 (the unladen trucks: the CG at the axles' reference, the offsets and the travel per half step
 are round multiples of the 5 cm grid), the last-digit difference decides which side's slope the
 tyre's damper sees, a jump of some newtons that the run then carries. Those runs are compared
-by their RMS difference (within 1e-3 of each channel's standard deviation: the physics is the
-same, the kink sampled from the other side).
+by their RMS difference (within 1e-2 of each channel's standard deviation: the physics is the
+same, the kink sampled from the other side). The bound was 1e-3 until the kernels' fast-math
+flags lost 'arcp' (reciprocals, so that a lane of a batch divides as its single run does): the
+road's index is now an exact division of the position by the grid step, which puts such a tyre
+on the same side of the profile point at every on-grid stage, where the reciprocal's rounding
+had put it on either (measured: up to 0.6 % of a tyre force's standard deviation).
 """
 
 from __future__ import annotations
@@ -50,7 +54,7 @@ def test_engine_reproduces_the_stored_reference(name: str) -> None:
         assert a.shape == b.shape
         if on_grid:
             rms = np.sqrt(np.mean((a - b) ** 2, axis=0))
-            assert np.all(rms <= 1e-3 * (b.std(axis=0) + 1e-12)), (var, rms / b.std(axis=0))
+            assert np.all(rms <= 1e-2 * (b.std(axis=0) + 1e-12)), (var, rms / b.std(axis=0))
         else:
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max(),
                                        err_msg=var)

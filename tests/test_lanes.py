@@ -79,6 +79,30 @@ def test_batched_runs_are_their_single_runs_bit_for_bit(name: str, monkeypatch) 
         _same(got[i], one)
 
 
+def test_air_springs_with_a_reservoir_in_lanes_are_their_single_runs(tmp_path) -> None:
+    """Air springs with every part (reservoir through pipe and orifice, levelling valve) in
+    the lanes: the case where the compiler fused other products into multiply-adds, divided
+    by reciprocals and branched for errno in the single run than in the vector loop, until the
+    kernel wrote them out (``fma``, ``sqrt_ieee``, no 'arcp')."""
+    from importlib.resources import files
+
+    text = (files("truckdyn.vehicle") / "builtin" / "truck-trailer-planar.toml").read_text()
+    full = ("supply_pressure = 8.5e5, reservoir_volume = 0.04, orifice_diameter = 0.02, "
+            "pipe_diameter = 0.008, pipe_length = 2.0 }")
+    assert text.count("supply_pressure = 8.5e5 }") == 3
+    path = tmp_path / "reservoirs.toml"
+    path.write_text(text.replace("supply_pressure = 8.5e5 }", full))
+    m = load_vehicle(path)
+    assert sum(e.component.reservoir_volume > 0 for e in m.elements
+               if type(e.component).__name__ == "AirSpring") == 3
+    n = lanes.MIN_LANES
+    roads = _roads(m, n)
+    speeds = [12.0 + 0.25 * i for i in range(n)]
+    got = simulate_lanes(m, roads, speeds, 6.0, dt=2e-3, as_record=True)
+    for i in range(n):
+        _same(got[i], simulate(m, roads[i], speeds[i], duration=6.0, dt=2e-3, as_record=True))
+
+
 def test_lanes_of_their_own_lengths_and_records_are_their_single_runs() -> None:
     m = load_vehicle("two-axle-planar")
     n = lanes.MIN_LANES + 1

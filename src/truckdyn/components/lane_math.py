@@ -109,14 +109,15 @@ def sqrt_ieee(typingctx, x):  # type: ignore[no-untyped-def]
     blocks, and the compiler then fuses a product into a following sum (FMA) where it does not
     in the vector code: a lane's last digit differed from its single run's. The intrinsic
     has no branch in either."""
-    if x != types.float64:
+    if not isinstance(x, types.Number):
         return None
 
     def codegen(context, builder, signature, args):
         fn = builder.module.declare_intrinsic("llvm.sqrt", [ir.DoubleType()])
-        return builder.call(fn, [args[0]])
+        return builder.call(fn, [context.cast(builder, args[0], signature.args[0],
+                                              types.float64)])
 
-    return types.float64(types.float64), codegen
+    return types.float64(x), codegen
 
 
 @intrinsic
@@ -128,15 +129,18 @@ def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]
     contraction (the ``contract`` flag), whether ``a b + c`` becomes a multiply-add depends on
     the code around it (a product with a second use, or in another block, is not fused), and
     the lanes and the engine's one run differed there in the last digit."""
-    if not (a == types.float64 and b == types.float64 and c == types.float64):
+    if not all(isinstance(t, types.Number) for t in (a, b, c)):
         return None
+    sig = types.float64(a, b, c)
 
     def codegen(context, builder, signature, args):
         d = ir.DoubleType()
         fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
-        return builder.call(fn, list(args))
+        xs = [context.cast(builder, v, t, types.float64)
+              for v, t in zip(args, signature.args, strict=True)]
+        return builder.call(fn, xs)
 
-    return types.float64(types.float64, types.float64, types.float64), codegen
+    return sig, codegen
 
 
 @njit(cache=True, inline="always")

@@ -58,8 +58,9 @@ from truckdyn.structure.kernels import foundation_forces, shapes_at
 _jitcache.refresh(__file__)
 
 #: LLVM fast-math flags of the engine loops (the element kernels' own,
-#: :data:`~truckdyn.components.base.KERNEL_FASTMATH`): contraction (FMA), no signed zeros and
-#: reciprocals; no reassociation, which let LLVM turn every short kinematic sum (2-6 terms) into
+#: :data:`~truckdyn.components.base.KERNEL_FASTMATH`): contraction (FMA) and no signed zeros;
+#: no reciprocals (a lane's divisions by hoisted numbers would differ from its single run's);
+#: no reassociation, which let LLVM turn every short kinematic sum (2-6 terms) into
 #: AVX-512 gathers with a horizontal add, slower than the scalar sums (measured: the trucks
 #: 2-10 % faster without, BENCHMARKS.md); no 'nnan'/'ninf', so the divergence check stays exact
 FASTMATH = KERNEL_FASTMATH
