@@ -89,19 +89,19 @@ SLOTS = ("area", "area_gradient", "volume", "p_atm", "n", "p0/rho0^n", "reservoi
 
 # --------------------------------------------------------------------------- compiled kernel
 @njit(cache=True, inline="always")
-def _air_spring_at(x: float, m_b: float, m_r: float, a0: float, a1: float, v0: float,
-                   p_atm: float, n: float, k: float, ivr: float, lam: float, orif: float,
-                   trans2: float, fill: float, exhaust: float, band: float, iopen: float,
-                   supply: float, reservoir: bool, valve: bool) -> tuple[float, float, float]:
-    """``(F, dm_b/dt, dm_r/dt)`` of :class:`AirSpring` from plain numbers (the row's slots,
-    :data:`SLOTS`; ``reservoir`` and ``valve`` whether it has them), shared by the kernel and its
-    lane form so that both compute the same bits. The polytropic law's power is
-    :func:`~truckdyn.components.lane_math.pow_nonneg` (libm's ``pow`` does not vectorise).
+def _air_spring_at(p: np.ndarray, e: int, x: float, m_b: float, m_r: float, reservoir: bool,
+                   valve: bool) -> tuple[float, float, float]:
+    """``(F, dm_b/dt, dm_r/dt)`` of :class:`AirSpring` at deflection ``x`` and gas masses
+    ``m_b``, ``m_r`` (row ``e`` of ``p``, :data:`SLOTS`; ``reservoir`` and ``valve`` whether it
+    has them), shared by the kernel and its lane form so that both compute the same bits. The
+    polytropic law's power is :func:`~truckdyn.components.lane_math.pow_nonneg` (libm's ``pow``
+    does not vectorise).
 
     Every product that feeds a sum is an explicit multiply-add
     (:func:`~truckdyn.components.lane_math.fma`): left to the compiler, the lanes (the case
     known, the row's numbers hoisted out of the loop) and the engine's one run (the case a
     branch) fused different ones, and a lane's last digit differed from its single run's."""
+    a0, a1, v0, p_atm, n, k = p[e, 0], p[e, 1], p[e, 2], p[e, 3], p[e, 4], p[e, 5]
     z = -x
     area = fma(a1, z, a0)
     vb = fma(-z, fma(0.5 * a1, z, a0), v0)
@@ -110,35 +110,29 @@ def _air_spring_at(x: float, m_b: float, m_r: float, a0: float, a1: float, v0: f
     gauge = fma(k, r_b, -p_atm)  # p_b - p_atm
     mdot = 0.0
     if reservoir:
-        rho_r = m_r * ivr
+        rho_r = m_r * p[e, 15]
         dp = fma(k, r_b, -(k * pow_nonneg(rho_r, n)))  # p_b - p_r
         rho_m = 0.5 * (rho_b + rho_r)
-        root = sqrt_ieee(fma(4.0 * orif * rho_m, sqrt_ieee(fma(dp, dp, trans2)), lam * lam))
+        lam = p[e, 7]
+        root = sqrt_ieee(fma(4.0 * p[e, 8] * rho_m, sqrt_ieee(fma(dp, dp, p[e, 9])), lam * lam))
         mdot = 2.0 * rho_m * dp / (lam + root)
     d_b = -mdot
     if valve:  # exhausting above the band, filling below it; written with selects only
+        band = p[e, 12]
         high = x > band
-        u = min(1.0, ((x - band) if high else (-x - band)) * iopen)
-        dpv = gauge if high else fma(-k, r_b, supply)
+        u = min(1.0, ((x - band) if high else (-x - band)) * p[e, 13])
+        dpv = gauge if high else fma(-k, r_b, p[e, 14])
         on = (high or x < -band) and dpv > 0.0
-        d_b = fma((-exhaust if high else fill) * u if on else 0.0, dpv if on else 0.0, -mdot)
+        gain = -p[e, 11] if high else p[e, 10]
+        d_b = fma(gain * u if on else 0.0, dpv if on else 0.0, -mdot)
     return -gauge * area, d_b, mdot
-
-
-@njit(cache=True, inline="always")
-def _air_spring_row(p: np.ndarray, e: int, x: float, m_b: float, m_r: float,
-                    reservoir: bool, valve: bool) -> tuple[float, float, float]:
-    """:func:`_air_spring_at` with the slots of row ``e``."""
-    return _air_spring_at(x, m_b, m_r, p[e, 0], p[e, 1], p[e, 2], p[e, 3], p[e, 4], p[e, 5],
-                          p[e, 15], p[e, 7], p[e, 8], p[e, 9], p[e, 10], p[e, 11], p[e, 12],
-                          p[e, 13], p[e, 14], reservoir, valve)
 
 
 @njit(cache=True, inline="always")
 def air_spring_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarray, o: int,
                          ds: np.ndarray) -> float:
     """Force and gas-mass rates of :class:`AirSpring` (row :data:`SLOTS`, states ``m_b, m_r``)."""
-    f, d_b, d_r = _air_spring_row(p, e, x, s[o], s[o + 1], p[e, 6] > 0.0, p[e, 10] > 0.0)
+    f, d_b, d_r = _air_spring_at(p, e, x, s[o], s[o + 1], p[e, 6] > 0.0, p[e, 10] > 0.0)
     ds[o] = d_b
     ds[o + 1] = d_r
     return f
@@ -148,8 +142,8 @@ def air_spring_kernel_at(p: np.ndarray, e: int, x: float, v: float, s: np.ndarra
 def _air_spring_lanes(p: np.ndarray, e: int, W: np.ndarray, reservoir: bool, valve: bool
                       ) -> None:
     for l in range(LANES):
-        f, d_b, d_r = _air_spring_row(p, e, W[2 * LANES + l], W[l], W[LANES + l], reservoir,
-                                      valve)
+        f, d_b, d_r = _air_spring_at(p, e, W[2 * LANES + l], W[l], W[LANES + l], reservoir,
+                                     valve)
         W[3 * LANES + l] = d_b
         W[4 * LANES + l] = d_r
         W[5 * LANES + l] = f
@@ -168,8 +162,8 @@ def air_spring_lanes_at(p: np.ndarray, e: int, X: np.ndarray, V: np.ndarray, S: 
     compiler can tell apart (it does not vectorise a loop that reads the strided rows of ``S``
     and writes those of ``DS``, and inside the engine it did not take the vector path for one
     that reads ``X`` and writes ``F``); and the loop is written out for each combination of
-    reservoir and valve (as the kernel is), so that neither branch is taken in every lane and
-    masked.
+    reservoir and valve, so that neither branch is taken in every lane and masked (the kernel,
+    one element at a time, branches).
     """
     for l in range(LANES):
         W[l] = S[l, o]

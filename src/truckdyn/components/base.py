@@ -51,7 +51,7 @@ LANE_SCRATCH = 8 * LANES
 #: signed zeros; no reassociation, no 'nnan'/'ninf' (see the engine) and no 'arcp'
 #: (reciprocals): with it, a division by a number that does not change in a loop over the
 #: lanes became a multiplication by its reciprocal there, and not in the single run, so a
-#: lane's last digit differed (the kernels precompute the reciprocals they need in their rows).
+#: lane's last digit differed (a kernel that wants a reciprocal packs it into its row).
 #: A kernel that is a called function rather than inlined states them itself: numba compiles
 #: a callee without flags of its own with those of the first caller in the process, so that
 #: its bits would depend on which caller ran first.

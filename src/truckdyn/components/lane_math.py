@@ -10,7 +10,8 @@ them, so the single-run engine and each lane compute the same bits.
 
 Method (the textbook reduction of Cody & Waite, *Software Manual for the Elementary Functions*,
 1980; the ``log`` arrangement of Sun's fdlibm ``e_log.c``), with Taylor coefficients (exact
-rationals, so no fitted constants):
+rationals, so no fitted constants), the polynomials evaluated by Estrin's scheme and every
+product that feeds a sum an explicit multiply-add (:func:`fma`):
 
 * ``log x``: ``x = 2^k m`` with ``m`` in ``[sqrt(2)/2, sqrt(2))`` (read from the bits; a
   subnormal ``x`` is first scaled by ``2^54``), ``f = m - 1`` (exact), ``s = f / (2 + f)``, and
@@ -28,9 +29,9 @@ rationals, so no fitted constants):
   ``y``: the kernels' bases are densities, and a negative one is a diverged run).
 
 Accuracy (``tests/test_lane_math.py``, against libm over ``1e-300 < x < 1e300``): ``log`` and
-``exp`` within 2 ulp; ``x^y`` within 2 ulp plus the error that any ``exp(y log x)`` without
-extra precision has, ``|y ln x| 2^-52`` relative (at the air spring's densities, ``|y ln x| <
-10``: a few ulp, 1e-15 relative).
+``exp`` within 1 ulp; ``x^y`` within ``2 + 2 |y ln x|`` ulp, the error that any ``exp(y log
+x)`` without extra precision has (at the air spring's densities, 0.1-100 kg/m^3 with ``n`` of
+1-1.4: below 2.5e-15 relative).
 """
 
 from __future__ import annotations
@@ -106,9 +107,9 @@ def sqrt_ieee(typingctx, x):  # type: ignore[no-untyped-def]
     ``math.sqrt`` in numba is a call of libm's ``sqrt``, which LLVM lowers in scalar code to
     the instruction plus a branch to the library for a negative argument (to set ``errno``),
     and in vector code to the vector instruction alone. The branch splits the scalar code into
-    blocks, and the compiler then fuses a product into a following sum (FMA) where it does not
-    in the vector code: a lane's last digit differed from its single run's. The intrinsic
-    has no branch in either."""
+    blocks, and what the compiler does with the code around it (multiply-add fusion) depends on
+    the blocks; the intrinsic is the same instruction, without a branch, in both, so a lane
+    and its single run see the same code."""
     if not isinstance(x, types.Number):
         return None
 
