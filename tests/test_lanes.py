@@ -177,7 +177,10 @@ def test_a_controlled_vehicle_runs_one_per_call_with_the_same_results(monkeypatc
     roads = _roads(m, lanes.MIN_LANES)
     monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: pytest.fail("batched"))
     got = simulate_lanes(m, roads, [15.0] * len(roads), 4.0, dt=2e-3, as_record=True)
-    _same(got[1], simulate(m, roads[1], 15.0, duration=4.0, dt=2e-3, as_record=True))
+    # every run: the runs share the model's engine arrays, not the commands a controller
+    # writes into its parameter table
+    for i in (0, 1, len(roads) - 1):
+        _same(got[i], simulate(m, roads[i], 15.0, duration=4.0, dt=2e-3, as_record=True))
 
 
 def test_a_study_chunk_in_lanes_equals_its_scenarios_one_by_one(tmp_path, monkeypatch) -> None:

@@ -102,6 +102,21 @@ def test_load_sharing_of_a_tandem() -> None:
     assert set(ls.to_dict()) == {"lsc", "instantaneous_std", "mean_force", "group_mean"}
 
 
+def test_load_sharing_skips_the_samples_where_the_group_is_off_the_road() -> None:
+    # the instantaneous shares over the loaded samples only, as a plain loop computes them
+    ph = _phase(5000)
+    f = np.vstack([FS * np.maximum(0.0, 1 + 1.3 * np.sin(ph)),
+                   FS * np.maximum(0.0, 1 + 1.2 * np.sin(ph + 0.1))])
+    off = [k for k in range(f.shape[1]) if f[0, k] + f[1, k] == 0.0]
+    assert 0 < len(off) < f.shape[1]
+    ls = load_sharing(f)
+    for i in range(2):
+        shares = [2 * f[i, k] / (f[0, k] + f[1, k]) for k in range(f.shape[1]) if k not in off]
+        mean = math.fsum(shares) / len(shares)
+        std = math.sqrt(math.fsum((s - mean) ** 2 for s in shares) / len(shares))
+        assert ls.instantaneous_std[i] == pytest.approx(std, rel=1e-13)
+
+
 def _profile_force(x: np.ndarray) -> np.ndarray:
     """A tire force that depends on the road position only (a spatially repeatable load)."""
     return FS * (1 + 0.2 * np.sin(2 * np.pi * x / 7.3) + 0.1 * np.cos(2 * np.pi * x / 2.1))

@@ -304,3 +304,34 @@ def test_smooth_length_is_scipys_fast_length() -> None:
     rng = np.random.default_rng(5)
     for n in [*range(1, 2000), *rng.integers(2000, 10**8, 500).tolist()]:
         assert smooth_length(n) == next_fast_len(n, real=True), n
+
+
+def test_cached_coherency_gives_the_road_of_a_fresh_one() -> None:
+    # a two-track road's coherency is computed once per model and grid (the same for every
+    # seed): a road made with it cached is the road made with the cache empty, bit for bit
+    import truckdyn.road.generate as gen
+
+    kw = dict(length=800.0, n_tracks=2, track_width=1.9, coherence="isotropic")
+    gen._SPREADS.clear()
+    first = generate_profile("C", seed=5, **kw).z
+    assert len(gen._SPREADS) == 1
+    generate_profile("C", seed=6, **kw)  # the second seed finds it cached
+    assert len(gen._SPREADS) == 1
+    again = generate_profile("C", seed=5, **kw).z
+    gen._SPREADS.clear()
+    fresh = generate_profile("C", seed=5, **kw).z
+    assert np.array_equal(first, again) and np.array_equal(again, fresh)
+    # another model or track width is another entry; a user's callable is never cached
+    generate_profile("C", seed=5, **{**kw, "track_width": 2.1})
+    assert len(gen._SPREADS) == 2
+    calls = []
+
+    def rho(n):
+        calls.append(1)
+        return np.full(np.shape(n), 0.5)
+
+    for _ in range(2):
+        generate_profile("C", seed=5, **{**kw, "coherence": rho})
+    assert len(calls) == 2 and len(gen._SPREADS) == 2
+    c = generate_profile("C", seed=5, **{**kw, "coherence": 0.5}).z
+    assert np.array_equal(generate_profile("C", seed=5, **{**kw, "coherence": rho}).z, c)

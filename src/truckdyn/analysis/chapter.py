@@ -426,19 +426,21 @@ def evaluate_run(ds: xr.Dataset, skip: float | None = None,
     axles: dict[str, AxleEvaluation] = {}
     axle_force: dict[str, np.ndarray] = {}
     for a in axles_names:
-        sel = tire_axle == a
-        if not sel.any():
+        sel = np.flatnonzero(tire_axle == a)
+        if not sel.size:
             continue
-        f = tf[tail][:, sel].sum(axis=1)
+        # the axle's columns by take (C-ordered; indexing the columns gives a Fortran-ordered
+        # copy, slower to make and to reduce by rows)
+        tfa = np.take(tf[tail], sel, axis=1)
+        f = tfa.sum(axis=1)
         axle_force[a] = f
         fr = road_friendliness(f, static.get(a))
         # lift-off: the fraction of the time any tyre of the axle is off the ground
-        fr = replace(fr, liftoff_fraction=float(np.mean(np.any(tf[tail][:, sel] <= 0.0,
-                                                                axis=1))))
+        fr = replace(fr, liftoff_fraction=float(np.mean(np.any(tfa <= 0.0, axis=1))))
         springs = axle_suspension(elem_axle, elem_role, a)
         # suspension travel pooled over the axle's springs (left and right of a spatial model)
-        travel = workspace(defl[tail][:, springs].ravel()) if springs.size else \
-            workspace(np.zeros(2))
+        travel = workspace(np.take(defl[tail], springs, axis=1).ravel()) if springs.size \
+            else workspace(np.zeros(2))
         axles[a] = AxleEvaluation(road=fr, travel=travel)
     sharing: dict[str, tuple[list[str], str, LoadSharing]] = {}
     for name, members, kind in axle_groups(ds):

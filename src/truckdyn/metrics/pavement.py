@@ -142,11 +142,13 @@ def road_friendliness(force: Any, static: float | None = None) -> RoadFriendline
     f = signal_1d(force, "force", min_len=2)
     f = _forces(f)
     s = float(_static(f, static)[0])
-    d = float(dlc(f, s))
-    return RoadFriendliness(static=s, dlc=d, dlsf=float(dlsf(f, s)),
+    # the record checked once, then the same expressions as dlc, dlsf, peak_dynamic_load and
+    # liftoff_fraction (the same numbers; each of those checks its input again)
+    d = float(np.std(f) / s)
+    return RoadFriendliness(static=s, dlc=d, dlsf=float(np.mean((f / s) ** 4.0)),
                             dlsf_gaussian=float(dlsf_gaussian(d)),
-                            peak=float(peak_dynamic_load(f, s)),
-                            liftoff_fraction=float(liftoff_fraction(f)))
+                            peak=float(np.max(f) / s),
+                            liftoff_fraction=float(np.mean(f <= 0.0)))
 
 
 @dataclass(frozen=True)
@@ -182,7 +184,10 @@ def load_sharing(forces_of_axles: Any) -> LoadSharing:
     mean_force = np.mean(f, axis=1)
     lsc = n * mean_force / group_mean
     loaded = total > 0.0
-    share = n * f[:, loaded] / total[loaded]
+    # the loaded samples' shares as C-ordered rows (boolean indexing of the columns gives
+    # a Fortran-ordered array, whose row-wise std is a strided pass, several times slower)
+    share = n * (f if loaded.all() else np.compress(loaded, f, axis=1)) / (
+        total if loaded.all() else total[loaded])
     return LoadSharing(lsc=lsc, instantaneous_std=np.std(share, axis=1),
                        mean_force=mean_force, group_mean=group_mean)
 

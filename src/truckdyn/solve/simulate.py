@@ -362,11 +362,19 @@ class _Prepared:
     rd: engine.RoadData
     xs: Any
 
+    @property
+    def stacked(self) -> tuple[engine.EngineModel, int, np.ndarray]:
+        """The engine model, state count and initial states (:func:`_stack`)."""
+        return self.vm, self.nstate, self.s_init
+
 
 def _prepare(runs: Sequence[VehicleRun], profile: Any, duration: float | None,
              distance: float | None, dt: float, output_dt: float | None, check_dt: bool,
-             output_dtype: str, structure: Any, scheme: str) -> _Prepared:
-    """Everything of :func:`simulate_vehicles` up to the engine call."""
+             output_dtype: str, structure: Any, scheme: str,
+             stacked: tuple[engine.EngineModel, int, np.ndarray] | None = None) -> _Prepared:
+    """Everything of :func:`simulate_vehicles` up to the engine call; ``stacked``: the
+    vehicles' :func:`_stack` when the caller has it (the runs of one model in lanes), its
+    parameter table copied (controllers write their commands into it)."""
     from truckdyn.solve.stiff import check_scheme
 
     scheme = check_scheme(scheme)
@@ -474,7 +482,11 @@ def _prepare(runs: Sequence[VehicleRun], profile: Any, duration: float | None,
     prof_rows = _road_rows(contacts, run_profile, FADE_IN, starts)
 
     # ---- the engine's arrays: the vehicles stacked block-diagonally
-    vm, nstate, s_init = _stack(models)
+    if stacked is None:
+        vm, nstate, s_init = _stack(models)
+    else:
+        vm, nstate, s_init = stacked
+        vm = vm._replace(par=vm.par.copy())
     n = sum(m.n_dof for m in models)
     ne = sum(len(m.elements) for m in models)
     nrec = nsteps // rec_every + 1
@@ -643,7 +655,8 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
                                    output_dtype, model=model)
             preps.append((i, _prepare([VehicleRun(model, a.speed)], a.profile, a.duration,
                                       a.distance, a.dt, a.output_dt, check_dt and not preps,
-                                      a.output_dtype, None, "rk4")))
+                                      a.output_dtype, None, "rk4",
+                                      stacked=preps[0][1].stacked if preps else None)))
         except InputError as exc:  # named by its run
             failed(i, InputError(f"run {i}: {exc}"))
         except TruckdynError as exc:
@@ -922,13 +935,18 @@ def _point_rows(a: np.ndarray, ptr: np.ndarray, idx: np.ndarray, coef: np.ndarra
                 out: np.ndarray) -> None:
     """``out[k, t] = sum_i coef[i] a[t, idx[i]]`` over row ``k``'s pairs, in their order, from
     0 (each product and sum rounded, no fused multiply-add: the bits of the numpy row sums this
-    replaced); ``a`` is a ``(time, dof)`` history (float32 or float64), ``out`` float64."""
-    for t in range(a.shape[0]):
-        for k in range(out.shape[0]):
-            acc = 0.0
-            for i in range(ptr[k], ptr[k + 1]):
-                acc += coef[i] * np.float64(a[t, idx[i]])
-            out[k, t] = acc
+    replaced); ``a`` is a ``(time, dof)`` history (float32 or float64), ``out`` float64. Term
+    by term along the time (each row's sums in the same order; a unit-stride loop over the
+    output row)."""
+    nt = a.shape[0]
+    for k in range(out.shape[0]):
+        for t in range(nt):
+            out[k, t] = 0.0
+        for i in range(ptr[k], ptr[k + 1]):
+            c = coef[i]
+            j = idx[i]
+            for t in range(nt):
+                out[k, t] += c * np.float64(a[t, j])
 
 
 def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
@@ -941,7 +959,9 @@ def run_record(model: VehicleModel, profile: Any, t: np.ndarray, q: np.ndarray,
     names = [e.name for e in model.elements]
     tires = [i for i, e in enumerate(model.elements) if e.role == "tire"]
     xe -= model.x_static[None, :].astype(xe.dtype)  # in place: deflection from static
-    tf = fe[:, tires]  # a copy (fancy index), negated in place
+    # a copy, negated in place; by take, C-ordered (indexing the columns gives a
+    # Fortran-ordered copy, several times slower to make and to read by rows)
+    tf = np.take(fe, tires, axis=1)
     np.negative(tf, out=tf)
     data: dict[str, Any] = {
         "displacement": (("time", "dof"), q, {"units": "m or rad",
