@@ -425,22 +425,28 @@ def evaluate_run(ds: xr.Dataset, skip: float | None = None,
     defl = np.asarray(ds["deflection"].values, dtype=float)
     axles: dict[str, AxleEvaluation] = {}
     axle_force: dict[str, np.ndarray] = {}
-    for a in axles_names:
+    # every axle's suspension columns of the deflections in one pass (by take: C-ordered,
+    # raveled below without a copy), each axle's a slice of them
+    springs_of = {a: axle_suspension(elem_axle, elem_role, a) for a in axles_names}
+    spring_cols = np.concatenate([springs_of[a] for a in axles_names] or [np.zeros(0, int)])
+    spring_defl = np.take(defl[tail], spring_cols, axis=1)
+    first_col = np.cumsum([0] + [springs_of[a].size for a in axles_names])
+    for ia, a in enumerate(axles_names):
         sel = np.flatnonzero(tire_axle == a)
         if not sel.size:
             continue
-        # the axle's columns by take (C-ordered; indexing the columns gives a Fortran-ordered
-        # copy, slower to make and to reduce by rows)
-        tfa = np.take(tf[tail], sel, axis=1)
+        # the axle's columns once (indexing gives a Fortran-ordered copy, whose short rows
+        # numpy sums fast)
+        tfa = tf[tail][:, sel]
         f = tfa.sum(axis=1)
         axle_force[a] = f
         fr = road_friendliness(f, static.get(a))
         # lift-off: the fraction of the time any tyre of the axle is off the ground
         fr = replace(fr, liftoff_fraction=float(np.mean(np.any(tfa <= 0.0, axis=1))))
-        springs = axle_suspension(elem_axle, elem_role, a)
-        # suspension travel pooled over the axle's springs (left and right of a spatial model)
-        travel = workspace(np.take(defl[tail], springs, axis=1).ravel()) if springs.size \
-            else workspace(np.zeros(2))
+        # suspension travel pooled over the axle's springs (left and right of a spatial
+        # model), time by time
+        travel = workspace(spring_defl[:, first_col[ia]:first_col[ia + 1]].ravel()) \
+            if springs_of[a].size else workspace(np.zeros(2))
         axles[a] = AxleEvaluation(road=fr, travel=travel)
     sharing: dict[str, tuple[list[str], str, LoadSharing]] = {}
     for name, members, kind in axle_groups(ds):
