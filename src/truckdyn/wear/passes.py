@@ -108,8 +108,9 @@ def _profile(settings: dict[str, Any]) -> Any:
 
 
 def wheel_loads(ds: Any, model: Any, x: np.ndarray) -> list[dict[str, Any]]:
-    """The wheels of a run and their forces at road points ``x`` (m): a list of
-    ``{"axle", "index", "side", "force" (n_x,), "static"}``, side 0 = left path, 1 = right."""
+    """The wheels of a run (a dataset or a run record) and their forces at road points ``x``
+    (m): a list of ``{"axle", "index", "side", "force" (n_x,), "static"}``, side 0 = left
+    path, 1 = right."""
     t_force = np.asarray(ds["tire_force"].values, dtype=float)
     pos = np.asarray(ds["position"].values, dtype=float)
     tires = [e for e in model.elements if e.role == "tire"]
@@ -208,7 +209,9 @@ def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.nda
     """Run one pass and add it to ``sums``; its row (never raises: errors become a failed row).
 
     ``ran``: the pass's run already made in the lanes of a batch (:func:`lane_runs`: its
-    dataset or its error), and ``share`` its part of the batch's wall and CPU time."""
+    run record or its error), and ``share`` its part of the batch's wall and CPU time. A
+    pass's run stays a :class:`~truckdyn.solve.record.RunRecord` (its wheel loads are the same
+    numbers; no xarray dataset is built)."""
     from truckdyn.errors import TruckdynError
     from truckdyn.solve.simulate import simulate
 
@@ -225,7 +228,7 @@ def run_pass(settings: dict[str, Any], p: dict[str, Any], sums: dict[str, np.nda
         if ran is None:
             ds = simulate(model, prof, p["speed"], distance=_distance(grid, prof), dt=dt,
                           output_dt=_record_steps(settings, p, dt) * dt, check_dt=False,
-                          seed=None)
+                          seed=None, as_record=True)
         elif isinstance(ran, Exception):
             raise ran
         else:
@@ -258,7 +261,7 @@ def lane_runs(settings: dict[str, Any], passes: list[dict[str, Any]]
     """The runs of the passes that can share the engine's lanes: those of one vehicle type at
     one payload, at least :data:`~truckdyn.solve.lanes.MIN_LANES` of them, integrated by
     :func:`truckdyn.solve.simulate.simulate_lanes` (each lane its own speed, length and record
-    interval; the same bits as its run one by one). By pass id: its dataset (or its error) and
+    interval; the same bits as its run one by one). By pass id: its run record (or its error) and
     its share of the batch's wall and CPU time. A group that fails as a whole is left out (its
     passes then run one by one and report their own errors)."""
     from truckdyn.solve.lanes import MIN_LANES
@@ -279,7 +282,7 @@ def lane_runs(settings: dict[str, Any], passes: list[dict[str, Any]]
             got = simulate_lanes(model, [prof] * len(g), [p["speed"] for p in g],
                                  distance=_distance(np.asarray(settings["grid"]), prof), dt=dt,
                                  output_dt=[_record_steps(settings, p, dt) * dt for p in g],
-                                 check_dt=False, errors="return")
+                                 check_dt=False, errors="return", as_record=True)
         except Exception:  # each pass of the group then reports its own error
             continue
         share = ((time.perf_counter() - t0) / len(g), (time.process_time() - c0) / len(g))
