@@ -131,9 +131,11 @@ def stiff_data(models: Sequence[Any], dt: float, scheme: str) -> StiffStep:
     """The :class:`~truckdyn.solve.etd.StiffStep` of the stacked ``models`` for the step
     ``dt``: off for ``"rk4"``; for ``"exponential"`` each model's fast modes and relaxing
     states (:func:`fast_block`)."""
+    if scheme == "rk4":  # the one "off" step (no modes, no states: the same for any n, dt)
+        from truckdyn.solve.engine import RK4_STEP
+
+        return RK4_STEP
     n = sum(m.n_dof for m in models)
-    if scheme == "rk4":
-        return stiff_step(n, dt)
     nss = [int(m.state_offsets()[1]) for m in models]
     size = 2 * n + sum(nss)
     lams, vs, ws, didx, delm, dsub = [], [], [], [], [], []
