@@ -336,7 +336,7 @@ def _integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureDat
     if xs is not None:
         nr = xs.lam.shape[0]
         nd = xs.didx.shape[0]
-    wk = make_work(n, ns, ne, nin, nm, nr, nd)
+    wk = make_work(n, ns, ne, nin, nm, nr, nd, ctl.el.shape[0])
     _steps(vm, ctl, rd, sd, ms, xs, nstate, dt, nsteps, rec_every, q, qd, st,
            np.zeros(nm), np.zeros(nm), wk, out)
 
@@ -377,13 +377,19 @@ class Work(NamedTuple):
     lc: np.ndarray  # (2, nd) its slope at the last step's end, and 1 where the next step takes it
     sr: np.ndarray  # (r,) a projection's real and imaginary sums by mode
     si: np.ndarray
+    rx: np.ndarray  # (ne,) stage 0's deflections and forces of a step to record
+    rf: np.ndarray
+    rz: np.ndarray  # (nin,) its road
+    rc: np.ndarray  # (na,) its commands and powers
+    rp: np.ndarray
 
 
 @njit(cache=True, inline="always")
-def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0) -> Work:
+def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0,
+              na: int = 0) -> Work:
     """Zeroed work arrays of :func:`_steps` (``n`` coordinates, ``ns`` state slots, ``ne``
     elements, ``nin`` road contacts, ``nm`` structure modes, ``nr`` fast modes, ``nd``
-    diagonal states)."""
+    diagonal states, ``na`` controlled elements)."""
     return Work(np.zeros(n + 1), np.zeros((4, n + 1)), np.zeros((4, n + 1)), np.zeros(ns),
                 np.zeros((4, ns)), np.zeros(nm), np.zeros(nm), np.zeros(nm), np.zeros((4, nm)),
                 np.zeros((4, nm)), np.zeros(nm), np.zeros((nin, nm)), np.zeros((nin, nm)),
@@ -392,7 +398,8 @@ def make_work(n: int, ns: int, ne: int, nin: int, nm: int, nr: int, nd: int = 0)
                 np.zeros((4, ns)), np.zeros(ns), np.zeros((4, nr), np.complex128),
                 np.zeros((4, nr), np.complex128), np.zeros(nr, np.complex128),
                 np.zeros(nr, np.complex128), np.full(1, -1, np.int64), np.zeros((3, nd)),
-                np.zeros((2, nd)), np.zeros(nr), np.zeros(nr))
+                np.zeros((2, nd)), np.zeros(nr), np.zeros(nr), np.zeros(ne), np.zeros(ne),
+                np.zeros(nin), np.zeros(na), np.zeros(na))
 
 
 #: RK4's stage offsets c_k (stage k starts from y + c_k h k_{k-1}) and half-step index offsets
@@ -828,50 +835,69 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                 if k == 0 and xs.sflag != 0:
                     _state_jacobian(vm, xs, h, stt, dst[0], xe, ve, wk)
                 _exp_after_rhs(k, xs, qt, vs[k], acc[k], stt, dst[k], xe, ve, wk)
-            if k == 0 and to_rec == 0:
-                bad = -1
-                for e in range(ne):
-                    if not np.isfinite(fe[e]):
-                        bad = e
-                        break
-                for j in range(n):
-                    if not (abs(q[j]) < 10.0 and abs(qd[j]) < 1e3):  # m (rad), m/s: nonsense
-                        if bad < 0:
-                            bad = ne + j
-                        break
-                for m in range(nm):
-                    if not np.isfinite(eta[m]):
-                        if bad < 0:
-                            bad = ne + n + m
-                        break
-                if bad >= 0:
-                    status[0] = DIVERGED
-                    status[1] = step
-                    status[2] = bad
-                    return
-                for j in range(n):
-                    out.q[rec, j] = q[j]
-                    out.qd[rec, j] = qd[j]
-                    out.qdd[rec, j] = acc[0, j]
-                for e in range(ne):
-                    out.x[rec, e] = xe[e]
-                    out.f[rec, e] = fe[e]
-                for i in range(nin):
-                    out.r[rec, i] = zr[i]
-                for a in range(na):
-                    e = ctl.el[a]
-                    out.cmd[rec, a] = vm.par[e, 0]
-                    out.pw[rec, a] = fe[e] * ve[e]
-                for m in range(nm):
-                    out.eta[rec, m] = eta[m]
-                    out.etad[rec, m] = etad[m]
-                if out.s.shape[0] > rec and out.s.shape[1] >= nstate:
-                    for j in range(nstate):
-                        out.s[rec, j] = st[j]
-                rec += 1
-                to_rec = rec_every
-            if step == nsteps:
+            if k == 0:
+                # a recorded step keeps stage 0's element values (the later stages overwrite
+                # them); the divergence check and the record come after the four stages.
+                # Written inside this loop, that code (stores through the outputs and an
+                # early return) made every step slower, recorded or not: 60 s of the
+                # two-axle truck 11.8-13.7 -> 9.4-11.0 ms, the one-tyre model 2.6-3.3 ->
+                # 1.4-2.1 ms (BENCHMARKS.md). A diverged step's later stages run on its
+                # state before the check: bounded loops only, their results unused
+                if to_rec == 0:
+                    for e in range(ne):
+                        wk.rx[e] = xe[e]
+                        wk.rf[e] = fe[e]
+                    for i in range(nin):
+                        wk.rz[i] = zr[i]
+                    for a in range(na):
+                        e = ctl.el[a]
+                        wk.rc[a] = vm.par[e, 0]
+                        wk.rp[a] = fe[e] * ve[e]
+                if step == nsteps:
+                    break
+        if to_rec == 0:
+            bad = -1
+            for e in range(ne):
+                if not np.isfinite(wk.rf[e]):
+                    bad = e
+                    break
+            for j in range(n):
+                if not (abs(q[j]) < 10.0 and abs(qd[j]) < 1e3):  # m (rad), m/s: nonsense
+                    if bad < 0:
+                        bad = ne + j
+                    break
+            for m in range(nm):
+                if not np.isfinite(eta[m]):
+                    if bad < 0:
+                        bad = ne + n + m
+                    break
+            if bad >= 0:
+                status[0] = DIVERGED
+                status[1] = step
+                status[2] = bad
                 return
+            for j in range(n):
+                out.q[rec, j] = q[j]
+                out.qd[rec, j] = qd[j]
+                out.qdd[rec, j] = acc[0, j]
+            for e in range(ne):
+                out.x[rec, e] = wk.rx[e]
+                out.f[rec, e] = wk.rf[e]
+            for i in range(nin):
+                out.r[rec, i] = wk.rz[i]
+            for a in range(na):
+                out.cmd[rec, a] = wk.rc[a]
+                out.pw[rec, a] = wk.rp[a]
+            for m in range(nm):
+                out.eta[rec, m] = eta[m]
+                out.etad[rec, m] = etad[m]
+            if out.s.shape[0] > rec and out.s.shape[1] >= nstate:
+                for j in range(nstate):
+                    out.s[rec, j] = st[j]
+            rec += 1
+            to_rec = rec_every
+        if step == nsteps:
+            return
         to_rec -= 1
         if xs is not None:
             _exp_diagonal_end(xs, st, wk)
