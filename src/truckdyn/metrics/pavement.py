@@ -79,16 +79,22 @@ def dlc(force: Any, static: Any = None) -> float | np.ndarray:
     ``static`` (N) defaults to the mean force of the record (the static load in a steady run).
     """
     f = _forces(force)
-    s = _static(f, static)
-    return _out(np.std(f, axis=-1, keepdims=True) / s)
+    return _out(_dlc(f, _static(f, static)))
+
+
+def _dlc(f: np.ndarray, s: Any) -> np.ndarray:
+    return np.std(f, axis=-1, keepdims=True) / s
 
 
 def dlsf(force: Any, static: Any = None, order: float = 4.0) -> float | np.ndarray:
     """Dynamic load stress factor ``mean((F / F_static)^order)`` per row (fourth-power law)."""
     f = _forces(force)
     s = _static(f, static)
-    n = positive(order, "order")
-    return _out(np.mean((f / s) ** n, axis=-1, keepdims=True))
+    return _out(_dlsf(f, s, positive(order, "order")))
+
+
+def _dlsf(f: np.ndarray, s: Any, n: float) -> np.ndarray:
+    return np.mean((f / s) ** n, axis=-1, keepdims=True)
 
 
 def dlsf_gaussian(dlc_value: Any) -> float | np.ndarray:
@@ -111,15 +117,21 @@ def peak_dynamic_load(force: Any, static: Any = None) -> float | np.ndarray:
     The peak dynamic increment is ``peak_dynamic_load - 1`` (times F_static in N).
     """
     f = _forces(force)
-    s = _static(f, static)
-    return _out(np.max(f, axis=-1, keepdims=True) / s)
+    return _out(_peak(f, _static(f, static)))
+
+
+def _peak(f: np.ndarray, s: Any) -> np.ndarray:
+    return np.max(f, axis=-1, keepdims=True) / s
 
 
 def liftoff_fraction(force: Any, threshold: float = 0.0) -> float | np.ndarray:
     """Fraction of samples with the tire off the road, ``F <= threshold`` (N), per row."""
     f = _forces(force, min_len=1)
-    thr = finite(threshold, "threshold")
-    return _out(np.mean(f <= thr, axis=-1, keepdims=True))
+    return _out(_liftoff(f, finite(threshold, "threshold")))
+
+
+def _liftoff(f: np.ndarray, thr: float) -> np.ndarray:
+    return np.mean(f <= thr, axis=-1, keepdims=True)
 
 
 @dataclass(frozen=True)
@@ -142,13 +154,12 @@ def road_friendliness(force: Any, static: float | None = None) -> RoadFriendline
     f = signal_1d(force, "force", min_len=2)
     f = _forces(f)
     s = float(_static(f, static)[0])
-    # the record checked once, then the same expressions as dlc, dlsf, peak_dynamic_load and
-    # liftoff_fraction (the same numbers; each of those checks its input again)
-    d = float(np.std(f) / s)
-    return RoadFriendliness(static=s, dlc=d, dlsf=float(np.mean((f / s) ** 4.0)),
+    # the record checked once, then the computations of dlc, dlsf, peak_dynamic_load and
+    # liftoff_fraction without their checks
+    d = _dlc(f, s).item()
+    return RoadFriendliness(static=s, dlc=d, dlsf=_dlsf(f, s, 4.0).item(),
                             dlsf_gaussian=float(dlsf_gaussian(d)),
-                            peak=float(np.max(f) / s),
-                            liftoff_fraction=float(np.mean(f <= 0.0)))
+                            peak=_peak(f, s).item(), liftoff_fraction=_liftoff(f, 0.0).item())
 
 
 @dataclass(frozen=True)
