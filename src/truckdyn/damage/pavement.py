@@ -215,17 +215,20 @@ class ResponseTable:
         return {k: getattr(self, k) for k in ("loads", "r", "fat_r", "fat_t", "sub_z", "rut_z",
                                               "asphalt_modulus")}
 
-    def wheel_tables(self, offsets: Sequence[float]) -> tuple[np.ndarray, ...]:
+    def wheel_tables(self, offsets: Sequence[float], rows: slice = slice(None)
+                     ) -> tuple[np.ndarray, ...]:
         """Per-load tables for tyres at lateral ``offsets`` (m) from the point: the largest
         horizontal strain, the compressive strain on the subgrade (positive) and at every
-        sublayer (K,) / (K, S), each for a load per tyre on ``loads``."""
-        d = np.minimum(np.abs(np.asarray(offsets, dtype=float)), self.r[-1])  # beyond: ~0
-        packed = self._packed()  # (R, K, 3 + S): radial, tangential, subgrade, sublayers
-        acc = np.zeros(packed.shape[1:])
-        for di in d:
-            j = min(int(np.searchsorted(self.r, di, side="right")) - 1, self.r.size - 2)
-            f = (di - self.r[j]) / (self.r[j + 1] - self.r[j])
-            acc += (1 - f) * packed[j] + f * packed[j + 1]
+        sublayer (K,) / (K, S), each for a load per tyre on ``loads`` (only the loads
+        ``loads[rows]`` if given, a slice of step 1: the same values, row for row)."""
+        from truckdyn.damage._superpose import superpose
+
+        lo, hi, step = rows.indices(self.loads.size)
+        if step != 1:
+            raise ValueError(f"rows: a slice of step 1, got step {step}")
+        d = np.minimum(np.abs(np.asarray(offsets, dtype=float).ravel()), self.r[-1])  # beyond: ~0
+        # (R, K, 3 + S): radial, tangential, subgrade, sublayers
+        acc = superpose(self._packed(), self.r, d, lo, max(lo, hi))
         # tyres on the axle line: eps_yy = sum eps_r, eps_xx = sum eps_t
         return np.maximum(acc[:, 0], acc[:, 1]), -acc[:, 2], -acc[:, 3:]
 
@@ -238,23 +241,36 @@ class ResponseTable:
             object.__setattr__(self, "_packed_cache", p)
         return p
 
-    def damage_tables(self, offsets: Sequence[float], inv_b: np.ndarray) -> np.ndarray:
+    def damage_tables(self, offsets: Sequence[float], inv_b: np.ndarray,
+                      rows: slice = slice(None)) -> np.ndarray:
         """Per-load damage of one load application by tyres at lateral ``offsets`` (m) from the
         point, columns: tensile strain, 1/N_f (Asphalt Institute fatigue), 1/N_d (subgrade
-        criterion), then ``eps_s^(1/b_s)`` of every rutting sublayer; shape (K, 3 + S).
+        criterion), then ``eps_s^(1/b_s)`` of every rutting sublayer; shape (K, 3 + S), or
+        only the rows ``rows`` of it (the loads a pass's tyres reach: the same values).
 
         On the load grid of the table these are exact; between its points (0.25 kN apart by
         default) they are interpolated linearly in the load: within 0.1 % of evaluating the
         laws on interpolated strains for tyre loads above about 12.5 kN, and within 0.6 % down
         to 5 kN (the steepest, the rutting sums of strain to the fifth power, measured), where
         a tyre's damage is negligible."""
-        et, ec, er = self.wheel_tables(offsets)
-        out = np.zeros((self.loads.size, 3 + er.shape[1]))
+        return self.damage_tables_many([offsets], inv_b, [rows])[0]
+
+    def damage_tables_many(self, offsets: Sequence[Sequence[float]], inv_b: np.ndarray,
+                           rows: Sequence[slice]) -> list[np.ndarray]:
+        """:meth:`damage_tables` for several tyre arrangements ``offsets[i]`` and load rows
+        ``rows[i]`` at once: the damage laws run once over all their rows (the same values as
+        one by one; a pass needs ten tables)."""
+        parts = [self.wheel_tables(o, r) for o, r in zip(offsets, rows, strict=True)]
+        et = np.concatenate([p[0] for p in parts])
+        ec = np.concatenate([p[1] for p in parts])
+        er = np.concatenate([p[2] for p in parts])
+        out = np.zeros((et.size, 3 + er.shape[1]))
         out[:, 0] = et
         out[:, 1] = 1.0 / transfer.ai_fatigue_cycles(et, self.asphalt_modulus)
         out[:, 2] = 1.0 / transfer.ai_subgrade_cycles(ec)
         out[:, 3:] = np.clip(er, 0.0, None) ** inv_b[None, :]
-        return out
+        ends = np.cumsum([p[0].size for p in parts])
+        return [out[e - p[0].size:e] for p, e in zip(parts, ends, strict=True)]
 
 
 def response_table(pav: Pavement, max_load: float = TABLE_MAX_LOAD, n_loads: int = TABLE_LOADS,

@@ -25,25 +25,49 @@ def add_powers(f: np.ndarray, weight: float, exponents: np.ndarray, out: np.ndar
 
 
 @njit(cache=True)
-def add_damage(f_tyre: np.ndarray, dl: float, table: np.ndarray, weight: float,
-               fatigue: np.ndarray, subgrade: np.ndarray, rut: np.ndarray) -> int:
-    """Interpolate the per-load damage ``table`` (K, 3 + S; columns: strain, 1/N_f, 1/N_d,
-    rut increments) linearly at the tyre loads ``f_tyre`` (on a uniform grid of step ``dl``
-    from 0) and add ``weight`` times the result; returns how many points have a tensile strain
-    above the 1000 microstrain of the fatigue law's calibration."""
-    kk = table.shape[0]
-    ns = table.shape[1] - 3
+def load_rows(f_tyre: np.ndarray, dl: float, kk: int) -> tuple[int, int]:
+    """The rows ``lo, hi`` (``hi`` exclusive) of a per-load table of ``kk`` loads on a grid of
+    step ``dl`` from 0 that :func:`add_damage` reads for the tyre loads ``f_tyre``: every row
+    if a load is not finite."""
+    lo = kk
+    hi = 0
+    for k in range(f_tyre.size):
+        x = f_tyre[k]
+        if not np.isfinite(x):
+            return 0, kk
+        f = min(max(x, 0.0), dl * (kk - 1))
+        j = min(int(f / dl), kk - 2)
+        lo = min(lo, j)
+        hi = max(hi, j + 2)
+    return min(lo, hi), hi
+
+
+@njit(cache=True)
+def add_damage(f_tyre: np.ndarray, dl: float, kk: int, tables: np.ndarray, j0: int,
+               weight: float, fatigue: np.ndarray, subgrade: np.ndarray, rut: np.ndarray,
+               centre: int) -> int:
+    """Interpolate the per-load damage tables (L, rows, 3 + S) of one wheel at L points across
+    its path (columns: strain, 1/N_f, 1/N_d, rut increments) linearly at the tyre loads
+    ``f_tyre`` (n_x,) and add ``weight`` times the result to ``fatigue``, ``subgrade`` (L, n_x)
+    and ``rut`` (L, S, n_x). The tables hold the rows from ``j0`` on (at least those
+    :func:`load_rows` gives) of a grid of ``kk`` loads of step ``dl`` from 0. Returns how
+    many points have a tensile strain above the 1000 microstrain of the fatigue law's
+    calibration at the point across the path ``centre`` (none if it is negative)."""
+    nl = tables.shape[0]
+    ns = tables.shape[2] - 3
     out = 0
     for k in range(f_tyre.size):
         f = min(max(f_tyre[k], 0.0), dl * (kk - 1))
         j = min(int(f / dl), kk - 2)
         u = f / dl - j
         a = 1.0 - u
-        et = table[j, 0] * a + table[j + 1, 0] * u
-        if et > 1e-3:
-            out += 1
-        fatigue[k] += weight * (table[j, 1] * a + table[j + 1, 1] * u)
-        subgrade[k] += weight * (table[j, 2] * a + table[j + 1, 2] * u)
-        for s in range(ns):
-            rut[s, k] += weight * (table[j, 3 + s] * a + table[j + 1, 3 + s] * u)
+        t = j - j0
+        for li in range(nl):
+            tb = tables[li]
+            if li == centre and tb[t, 0] * a + tb[t + 1, 0] * u > 1e-3:
+                out += 1
+            fatigue[li, k] += weight * (tb[t, 1] * a + tb[t + 1, 1] * u)
+            subgrade[li, k] += weight * (tb[t, 2] * a + tb[t + 1, 2] * u)
+            for s in range(ns):
+                rut[li, s, k] += weight * (tb[t, 3 + s] * a + tb[t + 1, 3 + s] * u)
     return out

@@ -156,11 +156,14 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
     axle_static: dict[int, float] = {}
     out_fat = 0
     lateral = list(settings["lateral"])
-    from truckdyn.wear._kernels import add_damage, add_powers
+    from truckdyn.wear._kernels import add_damage, add_powers, load_rows
 
     expo = np.asarray(EXPONENTS, dtype=float)
+    kk = int(tab.loads.size)
     dl = float(tab.loads[1] - tab.loads[0])
-    tables: dict[tuple[str, int], np.ndarray] = {}  # per tyre arrangement and point
+    per_tyre = []  # (side, tyre arrangement, load per tyre)
+    reach: dict[str, tuple[int, int]] = {}  # the table rows each arrangement's loads read
+    tyres_y: dict[str, np.ndarray] = {}  # each arrangement's tyres across the road (m)
     for wh in wheels:
         f, fs, s = np.ascontiguousarray(wh["force"], dtype=float), wh["static"], wh["side"]
         add_powers(f, weight, expo, sums["agg"][:, s, :])
@@ -170,18 +173,25 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
         axle_force[wh["index"]] = axle_force.get(wh["index"], 0.0) + f
         axle_static[wh["index"]] = axle_static.get(wh["index"], 0.0) + fs
         kind = ty["front"] if wh["index"] == 0 else ty["rear"]
-        tyre_y = (np.array([-0.5, 0.5]) * ty["dual_spacing"] if kind == "dual"
-                  else np.array([0.0])) + sample["wander"]
-        f_tyre = f / tyre_y.size
-        for li, y in enumerate(lateral):
-            d = tables.get((kind, li))
-            if d is None:
-                d = tables[kind, li] = np.ascontiguousarray(tab.damage_tables(tyre_y - y,
-                                                                              inv_b))
-            n_out = add_damage(f_tyre, dl, d, weight, sums["fatigue"][s, li],
-                               sums["subgrade"][s, li], sums["rut"][s, li])
-            if y == 0.0:
-                out_fat += n_out
+        tyres_y[kind] = (np.array([-0.5, 0.5]) * ty["dual_spacing"] if kind == "dual"
+                         else np.array([0.0])) + sample["wander"]
+        f_tyre = f / tyres_y[kind].size
+        lo, hi = load_rows(f_tyre, dl, kk)
+        if kind in reach:
+            lo, hi = min(lo, reach[kind][0]), max(hi, reach[kind][1])
+        reach[kind] = (lo, hi)
+        per_tyre.append((s, kind, f_tyre))
+    # the damage tables per tyre arrangement and point, over the loads the pass reaches only
+    # (a tenth to a third of the table's 0-150 kN: the same rows, the same sums), the laws
+    # evaluated once for all of them
+    kinds, nl = list(reach), len(lateral)
+    made = tab.damage_tables_many([tyres_y[kind] - y for kind in kinds for y in lateral], inv_b,
+                                  [slice(*reach[kind]) for kind in kinds for _y in lateral])
+    tables = {kind: np.stack(made[i * nl:(i + 1) * nl]) for i, kind in enumerate(kinds)}
+    centre = lateral.index(0.0) if 0.0 in lateral else -1
+    for s, kind, f_tyre in per_tyre:
+        out_fat += add_damage(f_tyre, dl, kk, tables[kind], reach[kind][0], weight,
+                              sums["fatigue"][s], sums["subgrade"][s], sums["rut"][s], centre)
     k = sample["type"]
     for s in (0, 1):
         if stat_tot[s] > 0:
