@@ -87,3 +87,63 @@ def test_equilibrium_key_sees_every_digit_of_a_table() -> None:
     assert repr(Table(a, 2.0)) == repr(Table(b, 2.0))
     assert key(a) != key(b)
     assert key(a) == key(a.copy())
+
+
+_CACHED_MODULE = """
+from numba import njit
+
+
+@njit(cache=True)
+def one_more(x):
+    return x + 1.0
+
+
+one_more(1.0)
+"""
+
+
+def _compile_in_child(pkg: Path, env_cache: Path | None) -> str:
+    """Compile a cached numba function of ``pkg/cached_mod.py`` in a fresh process (with
+    ``NUMBA_CACHE_DIR`` = ``env_cache`` if given); the folder ``numba_cache_path`` names."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    if env_cache is not None:
+        env["NUMBA_CACHE_DIR"] = str(env_cache)
+    code = (f"import sys; sys.path.insert(0, {str(pkg)!r}); import cached_mod; "
+            "from truckdyn import _jitcache; "
+            "print(_jitcache.numba_cache_path(cached_mod.__file__))")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=300, check=True)
+    return done.stdout.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("user_dir", [False, True])
+def test_stale_kernels_are_dropped_where_numba_keeps_them(tmp_path: Path, user_dir: bool) -> None:
+    # oracle: the folder numba itself wrote the compiled function's index to, in a fresh
+    # process, beside the source or in NUMBA_CACHE_DIR
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "cached_mod.py").write_text(_CACHED_MODULE)
+    env_cache = tmp_path / "numba-cache" if user_dir else None
+    named = Path(_compile_in_child(pkg, env_cache))
+    written = {p.parent for p in tmp_path.rglob("cached_mod.*.nbi")}
+    assert written == {named}
+    assert (named.parent == env_cache) if user_dir else (named == pkg / "__pycache__")
+    # a stamp of other dependencies: refresh drops the compiled function, stamps anew
+    from numba.core import config
+
+    saved = config.CACHE_DIR
+    try:
+        config.CACHE_DIR = str(env_cache) if user_dir else ""
+        (named / "cached_mod.deps-stamp").write_text("another build")
+        _jitcache.refresh(str(pkg / "cached_mod.py"))
+        assert not list(named.glob("cached_mod.*.nb[ic]"))
+        assert (named / "cached_mod.deps-stamp").read_text() == _jitcache.digest()
+        # the same stamp again: nothing is dropped
+        (named / "cached_mod.x.nbi").write_text("")
+        _jitcache.refresh(str(pkg / "cached_mod.py"))
+        assert (named / "cached_mod.x.nbi").exists()
+    finally:
+        config.CACHE_DIR = saved

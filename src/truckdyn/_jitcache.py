@@ -4,7 +4,9 @@ numba caches a compiled function keyed on its own source file only: when a kerne
 changes in another file (a new element model in ``components/``), the cached engine would still
 hold the old code. Before the engine, the rig driver, the kernel dispatch and the identification
 kernels are first compiled, this module hashes the sources of every module their kernels depend
-on and removes their cache entries when the hash changed since the cache was written.
+on and removes their cache entries when the hash changed since the cache was written, in the
+folder numba caches them in (beside the sources, ``NUMBA_CACHE_DIR``, or the user-wide cache of
+a read-only install).
 
 :func:`cache_dir` is the folder of code truckdyn generates from its registries (the element
 dispatch of :mod:`truckdyn.components.dispatch`): ``$TRUCKDYN_CACHE_DIR``, else
@@ -39,22 +41,47 @@ def digest() -> str:
     return h.hexdigest()
 
 
+def numba_cache_path(module_file: str | Path) -> Path | None:
+    """The folder numba caches the compiled functions of ``module_file`` in: the first of its
+    cache locators that takes the file, in numba's order (``NUMBA_CACHE_DIR`` if set, else
+    the ``__pycache__`` beside the file if writable, else the user-wide cache folder: a
+    read-only install's), or None if none does (numba then does not cache it)."""
+    from numba.core import caching
+
+    src = str(Path(module_file).resolve())
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    if impl is None:  # another numba: its in-tree folder, as numba picks first when writable
+        return Path(src).parent / "__pycache__"
+    for cls in impl._locator_classes:
+        try:
+            loc = cls.from_function(refresh, src)
+        except Exception:  # a locator for other sources (IPython cells, zip files)
+            continue
+        if loc is not None:
+            return Path(loc.get_cache_path())
+    return None
+
+
 def refresh(module_file: str) -> None:
-    """Drop stale numba cache files of ``module_file`` (call at import, before compiling)."""
+    """Drop stale numba cache files of ``module_file`` (call at import, before compiling),
+    wherever numba keeps them (:func:`numba_cache_path`): the stamp of the dependencies' hash
+    sits beside them."""
     src = Path(module_file).resolve()
-    cache = src.parent / "__pycache__"
-    stamp = cache / f"{src.stem}.deps-stamp"
     try:
+        cache = numba_cache_path(src)
+        if cache is None:
+            return
+        stamp = cache / f"{src.stem}.deps-stamp"
         dig = digest()
         if stamp.exists() and stamp.read_text() == dig:
             return
         if cache.is_dir():
             for f in cache.glob(f"{src.stem}.*.nb[ic]"):
                 f.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True)
         stamp.write_text(dig)
     except OSError:
-        pass  # read-only install: numba then does not cache either
+        pass  # no writable cache folder: numba then does not cache either
 
 
 def _writable(d: Path) -> bool:
