@@ -3,7 +3,8 @@ benchmarks/bench_batch.py [--quick]).
 
 Issue 16's third part: a worker integrating several scenarios of the same vehicle per kernel
 call must have at least twice the throughput of one scenario per call, with the same results.
-Two measurements, side by side on the same machine:
+Three measurements, side by side on the same machine, the two ways of each called in turn
+(``bench_engine.interleaved``: both see the machine's drift):
 
 1. **The engine.** For each vehicle, ``LANES`` study-like scenarios (each its own class C road by
    seed and its own speed, 55-65 km/h, 60 s at dt = 4 ms) are integrated one per call
@@ -37,7 +38,7 @@ from truckdyn.solve.simulate import VehicleRun, _lane_road, _prepare
 from truckdyn.vehicle import load_vehicle
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_engine import best
+from bench_engine import interleaved
 
 VEHICLES = ("quarter-truck", "two-axle-planar", "three-axle-balanced-planar",
             "three-axle-balanced-spatial", "truck-trailer-planar", "five-axle-artic-spatial")
@@ -83,8 +84,11 @@ def engine_rows(names: tuple[str, ...]) -> None:
         lo = batched(preps, rd)
         same = all(np.array_equal(getattr(lo, k)[i], getattr(o, k))
                    for i, o in enumerate(ones) for k in ("q", "qd", "qdd", "x", "f", "r"))
-        t1 = sum(best(lambda p=p: single(p), 5) for p in preps) / len(preps)
-        tb = best(lambda ps=preps, r=rd: batched(ps, r), 5) / len(preps)
+        # every single run and the batch in turn, five rounds: the least of each
+        t = interleaved([lambda p=p: single(p) for p in preps]
+                        + [lambda ps=preps, r=rd: batched(ps, r)], 5)
+        t1 = sum(t[:-1]) / len(preps)
+        tb = t[-1] / len(preps)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:7.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 
@@ -117,8 +121,9 @@ def worker_rows(names: tuple[str, ...], tmp: Path) -> None:
         one = [run_scenario(settings, sc) for sc in chunk]
         got = run_chunk(settings, chunk)
         same = all(a["metrics"] == b["metrics"] for a, b in zip(one, got, strict=True))
-        t1 = best(lambda c=chunk, s=settings: [run_scenario(s, sc) for sc in c], 3) / len(chunk)
-        tb = best(lambda c=chunk, s=settings: run_chunk(s, c), 3) / len(chunk)
+        t1, tb = (t / len(chunk) for t in interleaved(
+            [lambda c=chunk, s=settings: [run_scenario(s, sc) for sc in c],
+             lambda c=chunk, s=settings: run_chunk(s, c)], 3))
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 
@@ -165,14 +170,18 @@ def traffic_rows(names: tuple[str, ...], tmp: Path) -> None:
                     "profile_key": f"{setup.fingerprint}:0", "weight": 1.0}
         plan = life.plan_epoch(setup, 0)
         real = P.lane_runs
+
+        def one_by_one(s=settings, p=plan, real=real):
+            P.lane_runs = lambda *a: {}
+            try:
+                return P.run_chunk(s, p)
+            finally:
+                P.lane_runs = real
+
         _, lanes_sums = P.run_chunk(settings, plan)
-        tb = best(lambda s=settings, p=plan: P.run_chunk(s, p), 3) / len(plan)
-        P.lane_runs = lambda *a: {}
-        try:
-            _, one_sums = P.run_chunk(settings, plan)
-            t1 = best(lambda s=settings, p=plan: P.run_chunk(s, p), 3) / len(plan)
-        finally:
-            P.lane_runs = real
+        _, one_sums = one_by_one()
+        t1, tb = (t / len(plan) for t in interleaved(
+            [one_by_one, lambda s=settings, p=plan: P.run_chunk(s, p)], 3))
         same = all(np.array_equal(lanes_sums[k], one_sums[k]) for k in one_sums)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)

@@ -6,12 +6,13 @@ the step its time-step check accepts up to 4 ms: the engine call of ``simulate``
 (:func:`truckdyn.solve.engine.integrate`, one compiled kernel for every vehicle) against the
 same problem integrated by a kernel written for that vehicle alone
 (``benchmarks/specialised_kernel.py``: topology and constants unrolled, the element kernels
-called directly, the same RK4), least CPU time of 7 calls, side by side in one process; the
-ratio, and the largest difference of the recorded histories relative to their range (at least
-a millionth of the largest range of the same kind; the same arithmetic up to the reassociation
-fast-math allows). The specialised kernel's own compilation
-(seconds per vehicle) is not in its time. Also the fixed cost of ``simulate`` outside the
-engine (road rows, equilibrium cache, dataset), as the whole call minus the engine call.
+called directly, the same RK4), least CPU time of 7 calls each, called in turn in one
+process (so that both see the machine's drift); the ratio, and the largest difference of
+the recorded histories relative to their range (at least a millionth of the largest range of
+the same kind; the same arithmetic up to the reassociation fast-math allows). The specialised
+kernel's own compilation (seconds per vehicle) is not in its time. Also the fixed cost of
+``simulate`` outside the engine (road rows, equilibrium cache, dataset), as the whole call
+minus the engine call.
 The last two rows are runs on structures: a truck over the shipped 25 m bridge (60 s, the
 bridge's modes in the loop all the way), and the articulated spatial truck over a row of
 eight 30 m bridges of 16 modes each, 10 m apart (a smooth road, until the last axle has
@@ -49,11 +50,20 @@ ROW_MODES = 16
 def best(fn, n: int = 7) -> float:
     """Least CPU time of ``n`` calls (s): the engine runs on one thread, and on a shared machine
     the process's CPU time is steadier than the wall clock."""
-    b = float("inf")
+    return interleaved([fn], n)[0]
+
+
+def interleaved(fns, n: int = 7) -> list[float]:
+    """Least CPU time (s) of ``n`` calls of each of ``fns``, called in turn (``f, g, f, g,
+    ...``): on a shared virtual machine the speed drifts, by up to 2x over minutes, and
+    compared side by side in alternation both see the same phases (a ratio of two blocks of
+    calls taken one after the other is off by the drift between them)."""
+    b = [float("inf")] * len(fns)
     for _ in range(n):
-        t0 = time.process_time()
-        fn()
-        b = min(b, time.process_time() - t0)
+        for i, fn in enumerate(fns):
+            t0 = time.process_time()
+            fn()
+            b[i] = min(b[i], time.process_time() - t0)
     return b
 
 
@@ -123,9 +133,9 @@ def measure(name: str, m, run, dt: float, structure: bool = False) -> float:
     sargs = (vm.par, rd, nstate, s_init, dt_, nsteps, rec, q0, qd0)
     out_s = fresh_outputs(out)
     mod.integrate(*sargs, out_s, *tail)
-    t_gen = best(lambda: engine.integrate(*args[:-1], fresh_outputs(args[-1])))
-    t_spec = best(lambda: mod.integrate(*sargs, fresh_outputs(out), *tail))
-    t_sim = best(run)
+    t_gen, t_spec, t_sim = interleaved(
+        [lambda: engine.integrate(*args[:-1], fresh_outputs(args[-1])),
+         lambda: mod.integrate(*sargs, fresh_outputs(out), *tail), run])
     out_g = fresh_outputs(out)
     engine.integrate(*args[:-1], out_g)
     diff = 0.0
