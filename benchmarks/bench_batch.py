@@ -14,7 +14,7 @@ Three measurements, side by side on the same machine, the two ways of each calle
 2. **A study worker.** A chunk of ``LANES`` scenarios of a study (the same vehicle, a grid of
    speeds and road seeds) through :func:`truckdyn.study.worker.run_scenario` one by one and
    through :func:`truckdyn.study.worker.run_chunk` (which batches them): CPU per scenario from
-   the road's generation to the metrics, least of 3, and the metrics compared.
+   the road's generation to the metrics, least of 5, and the metrics compared.
 3. **Road-life passes.** A chunk of ``LANES`` traffic passes of one vehicle type at one payload
    (each its own speed, so its own number of steps and record interval) through
    :func:`truckdyn.wear.passes.run_chunk` with and without the lanes; CPU per pass and the
@@ -123,7 +123,7 @@ def worker_rows(names: tuple[str, ...], tmp: Path) -> None:
         same = all(a["metrics"] == b["metrics"] for a, b in zip(one, got, strict=True))
         t1, tb = (t / len(chunk) for t in interleaved(
             [lambda c=chunk, s=settings: [run_scenario(s, sc) for sc in c],
-             lambda c=chunk, s=settings: run_chunk(s, c)], 3))
+             lambda c=chunk, s=settings: run_chunk(s, c)], 5))
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 
@@ -181,7 +181,7 @@ def traffic_rows(names: tuple[str, ...], tmp: Path) -> None:
         _, lanes_sums = P.run_chunk(settings, plan)
         _, one_sums = one_by_one()
         t1, tb = (t / len(plan) for t in interleaved(
-            [one_by_one, lambda s=settings, p=plan: P.run_chunk(s, p)], 3))
+            [one_by_one, lambda s=settings, p=plan: P.run_chunk(s, p)], 5))
         same = all(np.array_equal(lanes_sums[k], one_sums[k]) for k in one_sums)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
@@ -199,11 +199,11 @@ def main() -> None:
     print("1. the engine: CPU per scenario, least of 5 calls")
     engine_rows(names)
     print("2. a study worker, a chunk of scenarios: CPU per scenario (road, run, metrics), "
-          "least of 3")
+          "least of 5")
     with tempfile.TemporaryDirectory() as tmp:
         worker_rows(names, Path(tmp))
         print(f"3. road life: a chunk of {LANES} passes of one type and payload over a 200 m "
-              "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 3")
+              "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 5")
         traffic_rows(tuple(n for n in names if n != "quarter-truck"), Path(tmp))
     print("target (issue 16, part 3): throughput ratio >= 2, results identical")
 
