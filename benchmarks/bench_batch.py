@@ -3,18 +3,19 @@ benchmarks/bench_batch.py [--quick]).
 
 Issue 16's third part: a worker integrating several scenarios of the same vehicle per kernel
 call must have at least twice the throughput of one scenario per call, with the same results.
-Three measurements, side by side on the same machine, the two ways of each called in turn
-(``bench_engine.interleaved``: both see the machine's drift):
+Three measurements, side by side on the same machine, the two ways of each in turn, two rounds
+of three calls of each (``bench_engine.interleaved``: both see the machine's drift, and each
+call follows one like it, its memory warm):
 
 1. **The engine.** For each vehicle, ``LANES`` study-like scenarios (each its own class C road by
    seed and its own speed, 55-65 km/h, 60 s at dt = 4 ms) are integrated one per call
    (:func:`truckdyn.solve.engine.integrate`, what a study worker did before) and as one batch
-   (:func:`truckdyn.solve.lanes.integrate_lanes`); engine CPU per scenario, least of 5 calls,
+   (:func:`truckdyn.solve.lanes.integrate_lanes`); engine CPU per scenario, least of 6 calls,
    and every lane's histories checked bit for bit against its single run (``identical``).
 2. **A study worker.** A chunk of ``LANES`` scenarios of a study (the same vehicle, a grid of
    speeds and road seeds) through :func:`truckdyn.study.worker.run_scenario` one by one and
    through :func:`truckdyn.study.worker.run_chunk` (which batches them): CPU per scenario from
-   the road's generation to the metrics, least of 5, and the metrics compared.
+   the road's generation to the metrics, least of 6, and the metrics compared.
 3. **Road-life passes.** A chunk of ``LANES`` traffic passes of one vehicle type at one payload
    (each its own speed, so its own number of steps and record interval) through
    :func:`truckdyn.wear.passes.run_chunk` with and without the lanes; CPU per pass and the
@@ -84,9 +85,9 @@ def engine_rows(names: tuple[str, ...]) -> None:
         lo = batched(preps, rd)
         same = all(np.array_equal(getattr(lo, k)[i], getattr(o, k))
                    for i, o in enumerate(ones) for k in ("q", "qd", "qdd", "x", "f", "r"))
-        # every single run and the batch in turn, five rounds: the least of each
+        # every single run and the batch in turn, two rounds of three calls each: the least
         t = interleaved([lambda p=p: single(p) for p in preps]
-                        + [lambda ps=preps, r=rd: batched(ps, r)], 5)
+                        + [lambda ps=preps, r=rd: batched(ps, r)], 6, 3)
         t1 = sum(t[:-1]) / len(preps)
         tb = t[-1] / len(preps)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:7.2f}ms {t1 / tb:6.2f}  {same}",
@@ -123,7 +124,7 @@ def worker_rows(names: tuple[str, ...], tmp: Path) -> None:
         same = all(a["metrics"] == b["metrics"] for a, b in zip(one, got, strict=True))
         t1, tb = (t / len(chunk) for t in interleaved(
             [lambda c=chunk, s=settings: [run_scenario(s, sc) for sc in c],
-             lambda c=chunk, s=settings: run_chunk(s, c)], 5))
+             lambda c=chunk, s=settings: run_chunk(s, c)], 6, 3))
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
 
@@ -181,7 +182,7 @@ def traffic_rows(names: tuple[str, ...], tmp: Path) -> None:
         _, lanes_sums = P.run_chunk(settings, plan)
         _, one_sums = one_by_one()
         t1, tb = (t / len(plan) for t in interleaved(
-            [one_by_one, lambda s=settings, p=plan: P.run_chunk(s, p)], 5))
+            [one_by_one, lambda s=settings, p=plan: P.run_chunk(s, p)], 6, 3))
         same = all(np.array_equal(lanes_sums[k], one_sums[k]) for k in one_sums)
         print(f"{name:30s} {t1 * 1e3:10.2f}ms {tb * 1e3:8.2f}ms {t1 / tb:6.2f}  {same}",
               flush=True)
@@ -196,14 +197,14 @@ def main() -> None:
     names = VEHICLES[1:4:2] if args.quick else VEHICLES
     print(f"python {sys.version.split()[0]}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
           f"; {LANES} lanes; {DURATION:g} s at dt = {DT * 1e3:g} ms, class C roads")
-    print("1. the engine: CPU per scenario, least of 5 calls")
+    print("1. the engine: CPU per scenario, least of 6 calls")
     engine_rows(names)
     print("2. a study worker, a chunk of scenarios: CPU per scenario (road, run, metrics), "
-          "least of 5")
+          "least of 6")
     with tempfile.TemporaryDirectory() as tmp:
         worker_rows(names, Path(tmp))
         print(f"3. road life: a chunk of {LANES} passes of one type and payload over a 200 m "
-              "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 5")
+              "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 6")
         traffic_rows(tuple(n for n in names if n != "quarter-truck"), Path(tmp))
     print("target (issue 16, part 3): throughput ratio >= 2, results identical")
 

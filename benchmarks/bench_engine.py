@@ -53,17 +53,22 @@ def best(fn, n: int = 7) -> float:
     return interleaved([fn], n)[0]
 
 
-def interleaved(fns, n: int = 7) -> list[float]:
-    """Least CPU time (s) of ``n`` calls of each of ``fns``, called in turn (``f, g, f, g,
-    ...``): on a shared virtual machine the speed drifts, by up to 2x over minutes, and
-    compared side by side in alternation both see the same phases (a ratio of two blocks of
-    calls taken one after the other is off by the drift between them)."""
+def interleaved(fns, n: int = 7, block: int = 1) -> list[float]:
+    """Least CPU time (s) of ``n`` calls of each of ``fns``, called in turn, ``block`` calls of
+    one before the next (``f, g, f, g, ...`` for ``block`` 1): on a shared virtual machine the
+    speed drifts, by up to 2x over minutes, and compared in alternation both see the same
+    phases (a ratio of two blocks of calls taken one after the other is off by the drift
+    between them). ``block`` > 1 for calls that write hundreds of megabytes: on this VM,
+    memory freed for more than about a second comes back cold (its first touch cost up to
+    3 ms per megabyte, measured), so a call is timed right after one like it, as a worker's
+    next batch runs right after its last (BENCHMARKS.md)."""
     b = [float("inf")] * len(fns)
-    for _ in range(n):
+    for _ in range(-(-n // block)):
         for i, fn in enumerate(fns):
-            t0 = time.process_time()
-            fn()
-            b[i] = min(b[i], time.process_time() - t0)
+            for _ in range(block):
+                t0 = time.process_time()
+                fn()
+                b[i] = min(b[i], time.process_time() - t0)
     return b
 
 
