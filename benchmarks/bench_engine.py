@@ -76,7 +76,7 @@ def main() -> None:
     names = [n for n in library_names() if not n.endswith(("-linear", "-unladen"))]
     roads = {}
     print(f"python {sys.version.split()[0]}; {DURATION:g} s on class C at 60 km/h, least CPU "
-          "time of 7 calls")
+          "time of 7 calls each, in turn")
     print(f"{'vehicle':32s} {'dt':>6s} {'engine':>9s} {'special':>9s} {'ratio':>6s} "
           f"{'simulate':>9s} {'outside':>8s}  max diff")
     ratios = []
