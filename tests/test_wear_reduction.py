@@ -104,6 +104,7 @@ def test_add_damage_interpolates_the_tables_at_the_loads(tab) -> None:
     lateral = np.linspace(-0.3, 0.3, nl)
     tables = np.stack(tab.damage_tables_many([np.array([-0.17, 0.17]) - y for y in lateral],
                                              inv_b, [slice(lo, hi)] * nl))
+    tables[:, :, 0] *= 5.0  # strains over the 1000 microstrain counted (any table will do)
     fat0 = rng.uniform(0.0, 1e-6, (nl, n_x))
     fatigue, subgrade, rut = fat0.copy(), np.zeros((nl, n_x)), np.zeros((nl, ns, n_x))
     w = 3.5
@@ -117,13 +118,70 @@ def test_add_damage_interpolates_the_tables_at_the_loads(tab) -> None:
         for s in range(ns):
             np.testing.assert_allclose(rut[li, s], w * col[3 + s], rtol=1e-12)
         if li == 2:
-            assert n_out == int(np.count_nonzero(col[0] > 1e-3))
+            assert n_out == int(np.count_nonzero(col[0] > 1e-3)) > 0
     # the same sums from the whole table (rows from 0)
     whole = np.stack(tab.damage_tables_many([np.array([-0.17, 0.17]) - y for y in lateral],
                                             inv_b, [slice(None)] * nl))
+    whole[:, :, 0] *= 5.0
     f2, s2, r2 = fat0.copy(), np.zeros((nl, n_x)), np.zeros((nl, ns, n_x))
     assert add_damage(f, dl, kk, whole, 0, w, f2, s2, r2, 2) == n_out
     assert np.array_equal(f2, fatigue) and np.array_equal(s2, subgrade)
     assert np.array_equal(r2, rut)
     # no point across the path counts the strain when there is no centre
     assert add_damage(f, dl, kk, whole, 0, w, f2, s2, r2, -1) == 0
+
+
+def test_a_pass_reduced_as_every_wheel_through_the_whole_tables(tab) -> None:
+    # oracle: every wheel, at every point across its path, through the whole damage table
+    # (all 601 loads) and np.interp in the load; reduce_pass takes the rows its tyres reach
+    from truckdyn.damage.pavement import ResponseTable
+    from truckdyn.wear import passes as P
+
+    # a weaker pavement's table (four times the horizontal strains), so that some points
+    # pass the fatigue law's calibrated 1000 microstrain
+    tab = ResponseTable(**{**tab.to_dict(), "fat_r": 4.0 * tab.fat_r, "fat_t": 4.0 * tab.fat_t})
+    n_sub = tab.rut_z.shape[2]
+    laws = [(0.1, b) for b in np.linspace(0.2, 0.5, n_sub)]
+    ty = {"front": "single", "rear": "dual", "dual_spacing": 0.35}
+    settings = {"fingerprint": "test-reduction", "table": tab.to_dict(), "rut_laws": laws,
+                "lateral": list(P.LATERAL), "vehicles": [{"tyres": ty}]}
+    rng = np.random.default_rng(8)
+    n_x = 200
+    x = np.linspace(0.0, 30.0, n_x)
+    wheels = []
+    for ai, (fs, amp) in enumerate([(30e3, 8e3), (50e3, 15e3), (52e3, 40e3)]):
+        for side in (0, 1):
+            f = fs + amp * np.sin(0.7 * x + ai + side) + rng.normal(0.0, 1e3, n_x)
+            wheels.append({"axle": f"a{ai}", "index": ai, "side": side, "force": f,
+                           "static": fs})
+    sample = {"type": 0, "wander": 0.07}
+    w = 2.5
+    sums = P.empty_sums(1, n_x, n_sub)
+    got = P.reduce_pass(settings, sums, wheels, sample, w)
+    inv_b = np.array([1.0 / b for _c, b in laws])
+    fat = np.zeros((2, len(P.LATERAL), n_x))
+    sub = np.zeros_like(fat)
+    rut = np.zeros((2, len(P.LATERAL), n_sub, n_x))
+    out_of_range = 0
+    for wh in wheels:
+        kind = ty["front"] if wh["index"] == 0 else ty["rear"]
+        ys = (np.array([-0.175, 0.175]) if kind == "dual" else np.array([0.0])) + 0.07
+        fc = np.clip(wh["force"] / ys.size, 0.0, tab.loads[-1])
+        for li, y in enumerate(P.LATERAL):
+            d = tab.damage_tables(ys - y, inv_b)
+            col = [np.interp(fc, tab.loads, d[:, c]) for c in range(d.shape[1])]
+            fat[wh["side"], li] += w * col[1]
+            sub[wh["side"], li] += w * col[2]
+            for s in range(n_sub):
+                rut[wh["side"], li, s] += w * col[3 + s]
+            if y == 0.0:
+                out_of_range += int(np.count_nonzero(col[0] > 1e-3))
+    np.testing.assert_allclose(sums["fatigue"], fat, rtol=1e-12)
+    np.testing.assert_allclose(sums["subgrade"], sub, rtol=1e-12)
+    np.testing.assert_allclose(sums["rut"], rut, rtol=1e-12)
+    assert got["fatigue_strain_out_of_range"] == out_of_range > 0
+    # the aggregate forces of the same wheels: sum w F^n per path
+    agg = np.zeros_like(sums["agg"])
+    for wh in wheels:
+        agg[:, wh["side"]] += w * wh["force"][None, :] ** np.array(P.EXPONENTS)[:, None]
+    np.testing.assert_allclose(sums["agg"], agg, rtol=1e-12)
