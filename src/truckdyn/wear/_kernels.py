@@ -24,6 +24,14 @@ def add_powers(f: np.ndarray, weight: float, exponents: np.ndarray, out: np.ndar
             out[n, k] += weight * v
 
 
+@njit(cache=True, inline="always")
+def _grid_load(x: float, dl: float, kk: int) -> tuple[float, int]:
+    """A tyre load ``x`` (N) clamped to a grid of ``kk`` loads of step ``dl`` from 0, and the
+    grid row at or below it (at most the last but one)."""
+    f = min(max(x, 0.0), dl * (kk - 1))
+    return f, min(int(f / dl), kk - 2)
+
+
 @njit(cache=True)
 def load_rows(f_tyre: np.ndarray, dl: float, kk: int) -> tuple[int, int]:
     """The rows ``lo, hi`` (``hi`` exclusive) of a per-load table of ``kk`` loads on a grid of
@@ -35,8 +43,7 @@ def load_rows(f_tyre: np.ndarray, dl: float, kk: int) -> tuple[int, int]:
         x = f_tyre[k]
         if not np.isfinite(x):
             return 0, kk
-        f = min(max(x, 0.0), dl * (kk - 1))
-        j = min(int(f / dl), kk - 2)
+        j = _grid_load(x, dl, kk)[1]
         lo = min(lo, j)
         hi = max(hi, j + 2)
     return min(lo, hi), hi
@@ -57,8 +64,7 @@ def add_damage(f_tyre: np.ndarray, dl: float, kk: int, tables: np.ndarray, j0: i
     ns = tables.shape[2] - 3
     out = 0
     for k in range(f_tyre.size):
-        f = min(max(f_tyre[k], 0.0), dl * (kk - 1))
-        j = min(int(f / dl), kk - 2)
+        f, j = _grid_load(f_tyre[k], dl, kk)
         u = f / dl - j
         a = 1.0 - u
         t = j - j0
