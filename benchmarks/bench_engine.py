@@ -59,8 +59,8 @@ def interleaved(fns, n: int = 7, block: int = 1) -> list[float]:
     speed drifts, by up to 2x over minutes, and compared in alternation both see the same
     phases (a ratio of two blocks of calls taken one after the other is off by the drift
     between them). ``block`` > 1 for calls that write hundreds of megabytes: on this VM,
-    memory freed for more than about a second comes back cold (its first touch cost up to
-    3 ms per megabyte, measured), so a call is timed right after one like it, as a worker's
+    memory freed for more than about 2 s comes back cold (its first touch cost up to 3 ms
+    per megabyte, measured), so a call is timed right after one like it, as a worker's
     next batch runs right after its last (BENCHMARKS.md)."""
     b = [float("inf")] * len(fns)
     for _ in range(-(-n // block)):
