@@ -103,19 +103,44 @@ def test_air_springs_with_a_reservoir_in_lanes_are_their_single_runs(tmp_path) -
         _same(got[i], simulate(m, roads[i], speeds[i], duration=6.0, dt=2e-3, as_record=True))
 
 
-def test_lanes_of_their_own_lengths_and_records_are_their_single_runs() -> None:
+def test_lanes_of_their_own_lengths_and_records_are_their_single_runs(monkeypatch) -> None:
     m = load_vehicle("two-axle-planar")
-    n = lanes.MIN_LANES + 1
+    n = lanes.LANES
     roads = _roads(m, n)
-    speeds = [10.0 + 0.7 * i for i in range(n)]  # each its own steps over the distance
+    speeds = [10.0 + 0.35 * i for i in range(n)]  # each its own steps over the distance
     outs = [4e-3 * (1 + i % 3) for i in range(n)]
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(a[5]) or real(*a))
     got = simulate_lanes(m, roads, speeds, distance=120.0, dt=4e-3, output_dt=np.array(outs),
                          as_record=True)
+    assert len(calls) == 1 and len(set(calls[0])) == n  # one batch, every lane its own steps
     for i in range(n):
         _same(got[i], simulate(m, roads[i], speeds[i], distance=120.0, dt=4e-3,
                                output_dt=outs[i], as_record=True))
     with pytest.raises(InputError, match="output_dt: 2 values"):
         simulate_lanes(m, roads, speeds, distance=120.0, output_dt=outs[:2])
+
+
+def test_lanes_of_too_unequal_lengths_go_one_per_call(monkeypatch) -> None:
+    """A batch runs every lane for its longest lane's steps: a full batch whose lanes' steps
+    add up to less than half of that (:data:`~truckdyn.solve.lanes.MIN_LANES` longest lanes)
+    costs more than its runs one per call, as a half-empty batch of equal lanes does."""
+    m = load_vehicle("two-axle-planar")
+    n = lanes.LANES
+    roads = _roads(m, n)
+    calls = []
+    real = lanes.integrate_lanes
+    monkeypatch.setattr(lanes, "integrate_lanes", lambda *a: calls.append(a[5]) or real(*a))
+    # one slow run and 31 at four times its speed: 31 / 4 + 1 < 16 lanes' worth of steps
+    speeds = [4.0] + [16.0] * (n - 1)
+    got = simulate_lanes(m, roads, speeds, distance=40.0, dt=4e-3, as_record=True)
+    assert calls == []
+    _same(got[0], simulate(m, roads[0], 4.0, distance=40.0, dt=4e-3, as_record=True))
+    # at twice its speed: 31 / 2 + 1 > 16, a batch
+    speeds = [8.0] + [16.0] * (n - 1)
+    simulate_lanes(m, roads, speeds, distance=40.0, dt=4e-3, as_record=True)
+    assert len(calls) == 1
 
 
 def test_lanes_take_quantities_with_units_as_simulate_does() -> None:

@@ -604,7 +604,8 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
     lanes of a batch may run for different times and record at different intervals. Runs on
     the same road grid share batches; a batch that is not full is filled up with copies of its
     last run (not recorded), and runs that would fill
-    less than half a batch (:data:`~truckdyn.solve.lanes.MIN_LANES`), runs of a model with
+    less than half a batch (:data:`~truckdyn.solve.lanes.MIN_LANES` lanes' steps: a batch runs
+    every lane for its longest lane's steps), runs of a model with
     controllers and runs whose histories would make a batch hold more than
     :data:`~truckdyn.solve.lanes.LANE_MEMORY` go one per call. ``check_dt`` checks the step
     once (the model is the same). ``errors="return"`` puts a run's error
@@ -679,9 +680,12 @@ def simulate_lanes(model: VehicleModel, profiles: Sequence[Any], speeds: Sequenc
                 max(p.nrec for _, p in g), first.n, first.ne, first.nc, first.output_dtype)))
             for k in range(0, len(g), max(1, size)):
                 part = g[k:k + size]
-                if len(part) >= MIN_LANES:
+                # a batch runs every lane to its longest lane's end: one less than half full
+                # of steps (fewer than MIN_LANES lanes of equal length, or lanes of lengths so
+                # unequal) costs more than its runs one per call
+                if sum(p.nsteps for _, p in part) >= MIN_LANES * max(p.nsteps for _, p in part):
                     batches.append(part)
-                else:  # a batch less than half full costs more than its runs one per call
+                else:
                     single.extend(part)
     else:
         single = preps
