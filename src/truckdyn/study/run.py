@@ -136,19 +136,22 @@ class _Progress:
             self._bar = None
 
 
-def _chunks(spec: StudySpec, status: dict[str, str], retry_failed: bool, size: int
-            ) -> Iterator[Task]:
-    buf: list[dict[str, Any]] = []
-    for sc in spec.scenarios():
-        st = status.get(sc["id"])
-        if st == "ok" or (st == "failed" and not retry_failed):
-            continue
-        buf.append(sc)
-        if len(buf) >= size:
-            yield Task(buf)
-            buf = []
-    if buf:
-        yield Task(buf)
+def _chunks(spec: StudySpec, settings: dict[str, Any], status: dict[str, str],
+            retry_failed: bool, size: int, lane_size: int) -> Iterator[Task]:
+    """The tasks of the scenarios still to run, in the study's order, each group of one
+    :func:`~truckdyn.study.worker.lane_key` kept together so that it can fill the engine's
+    lanes (:func:`~truckdyn.study.chunks.lane_chunks`)."""
+    from truckdyn.study.chunks import lane_chunks
+    from truckdyn.study.worker import lane_key
+
+    def todo() -> Iterator[dict[str, Any]]:
+        for sc in spec.scenarios():
+            st = status.get(sc["id"])
+            if not (st == "ok" or (st == "failed" and not retry_failed)):
+                yield sc
+
+    for part in lane_chunks(todo(), lambda sc: lane_key(settings, sc), size, lane_size):
+        yield Task(part)
 
 
 def run_study(spec: StudySpec, store: str | Path | Store, *,
@@ -207,10 +210,15 @@ def run_study(spec: StudySpec, store: str | Path | Store, *,
         if todo == 0:
             return summary
         size = chunk_size or spec.chunk_size or auto_chunk_size(todo, max(ex.workers, 1))
+        # a chosen chunk size bounds every task; the automatic one lets a group of scenarios
+        # that can share the engine's lanes fill a batch of them
+        from truckdyn.components.base import LANES
+
+        lane_size = size if (chunk_size or spec.chunk_size) else max(size, LANES)
         settings = spec.worker_settings()
         params, metrics = spec.parameters, spec.metrics
         bar = _Progress(todo, f"study {spec.name}", progress)
-        tasks = _chunks(spec, status, retry_failed, size)
+        tasks = _chunks(spec, settings, status, retry_failed, size, lane_size)
         del status
         for task, res in ex.map_unordered(settings, tasks):
             if isinstance(res, BaseException):

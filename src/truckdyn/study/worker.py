@@ -230,13 +230,14 @@ def _result_tail(out: dict[str, Any], elapsed: float) -> dict[str, Any]:
 
 
 def lane_key(settings: dict[str, Any], sc: dict[str, Any]) -> str | None:
-    """The batch a scenario can share with others of the same vehicle, overrides and
-    duration (:func:`truckdyn.solve.simulate.simulate_lanes`), or None: a study with a
-    structure, an automatic step or the exponential scheme runs one scenario per call."""
+    """The batch a scenario can share with others of the same vehicle and overrides (each
+    lane its own road, speed and duration: :func:`truckdyn.solve.simulate.simulate_lanes`),
+    or None: a study with a structure, an automatic step or the exponential scheme runs one
+    scenario per call."""
     if (settings.get("structure") is not None or settings.get("dt_auto")
             or settings.get("scheme", "rk4") != "rk4" or sc["duration"] is None):
         return None
-    return canonical_json([sc["vehicle"], sc["overrides"], sc["duration"]])
+    return canonical_json([sc["vehicle"], sc["overrides"]])
 
 
 def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
@@ -262,7 +263,8 @@ def run_lanes(settings: dict[str, Any], group: list[dict[str, Any]]
             runs.append((k, sc))
         except Exception as exc:
             _result_failed(heads[k], exc)
-    got = simulate_lanes(model, roads, [sc["speed"] for _, sc in runs], sc0["duration"],
+    got = simulate_lanes(model, roads, [sc["speed"] for _, sc in runs],
+                         [sc["duration"] for _, sc in runs],
                          dt=dt, output_dt=settings["output_dt"], check_dt=False,
                          seeds=[int(sc["seed"]) for _, sc in runs], errors="return",
                          as_record=_as_record(settings))

@@ -401,11 +401,13 @@ def run_wear(setup: Setup, store: str | Path, executor: Any = None,
                                                   "track_width": prof.track_width},
                         "profile_key": f"{setup.fingerprint}:{e}", "weight": weight}
             # about 8 chunks per worker and epoch (the last ones of an epoch finish about
-            # together), at most 50 passes each
+            # together), at most 50 passes each; but the passes of one vehicle type and
+            # payload together, in chunks that can fill the engine's lanes (a chosen chunk
+            # size bounds them too)
             size = chunk_size or max(1, min(50, math.ceil(len(todo) / (8 * max(
                 getattr(executor, "workers", 1), 1)))))
             ep_rows = [dict(r) for r in rows.to_dict("records")] if len(rows) else []
-            tasks = [Task(todo[i:i + size]) for i in range(0, len(todo), size)]
+            tasks = [Task(c) for c in P.pass_chunks(todo, size, chunk_size is None)]
             ep_done = len(have)
             for task, res in _map(executor, settings, tasks):
                 if isinstance(res, BaseException):

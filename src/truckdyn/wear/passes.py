@@ -300,6 +300,21 @@ def lane_runs(settings: dict[str, Any], passes: list[dict[str, Any]]
     return out
 
 
+def pass_chunks(passes: list[dict[str, Any]], size: int, lanes: bool = True
+                ) -> list[list[dict[str, Any]]]:
+    """An epoch's passes still to run as chunks (tasks) of ``size``, each vehicle type at one
+    payload together (:func:`lane_runs` batches a chunk's passes of one type and payload):
+    the passes ordered by type and payload (the plan's order within each), and cut by
+    :func:`~truckdyn.study.chunks.lane_chunks` with up to ``max(size, LANES)`` passes of one
+    type and payload in a chunk (``lanes`` False: at most ``size``, a chosen chunk size)."""
+    from truckdyn.components.base import LANES
+    from truckdyn.study.chunks import lane_chunks
+
+    order = sorted(passes, key=lambda p: (p["type"], p["payload"]))  # stable
+    return list(lane_chunks(order, lambda p: (p["type"], p["payload"]), size,
+                            max(size, LANES) if lanes else size))
+
+
 _STATIC: dict[str, dict[str, Any]] = {}
 
 
@@ -351,5 +366,5 @@ def run_chunk(settings: dict[str, Any], passes: list[dict[str, Any]]
     return rows, sums
 
 
-__all__ = ["EXPONENTS", "LATERAL", "add_sums", "empty_sums", "lane_runs", "reduce_pass",
-           "run_chunk", "run_pass", "wheel_loads"]
+__all__ = ["EXPONENTS", "LATERAL", "add_sums", "empty_sums", "lane_runs", "pass_chunks",
+           "reduce_pass", "run_chunk", "run_pass", "wheel_loads"]
