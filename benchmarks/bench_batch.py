@@ -15,7 +15,9 @@ call follows one like it, its memory warm):
 2. **A study worker.** A chunk of ``LANES`` scenarios of a study (the same vehicle, a grid of
    speeds and road seeds) through :func:`truckdyn.study.worker.run_scenario` one by one and
    through :func:`truckdyn.study.worker.run_chunk` (which batches them): CPU per scenario from
-   the road's generation to the metrics, least of 6, and the metrics compared.
+   the road's generation to the metrics, least of 6, and the metrics compared. The lanes'
+   output block is kept from call to call, as a worker keeps it
+   (:func:`truckdyn.solve.lanes.keep_blocks`), here and in 3.
 3. **Road-life passes.** A chunk of ``LANES`` traffic passes of one vehicle type at one payload
    (each its own speed, so its own number of steps and record interval) through
    :func:`truckdyn.wear.passes.run_chunk` with and without the lanes; CPU per pass and the
@@ -201,11 +203,14 @@ def main() -> None:
     engine_rows(names)
     print("2. a study worker, a chunk of scenarios: CPU per scenario (road, run, metrics), "
           "least of 6")
+    # a worker keeps its lanes' output block from batch to batch (study.worker.warm_up)
+    lanes.keep_blocks(True)
     with tempfile.TemporaryDirectory() as tmp:
         worker_rows(names, Path(tmp))
         print(f"3. road life: a chunk of {LANES} passes of one type and payload over a 200 m "
               "section (own speeds): CPU per pass (run, wheel loads, damage sums), least of 6")
         traffic_rows(tuple(n for n in names if n != "quarter-truck"), Path(tmp))
+    lanes.keep_blocks(False)
     print("target (issue 16, part 3): throughput ratio >= 2, results identical")
 
 

@@ -269,7 +269,9 @@ def test_traffic_passes_in_lanes_give_the_same_rows_and_sums(tmp_path, monkeypat
     from truckdyn.wear.traffic import load_traffic
 
     f = tmp_path / "t.toml"
-    f.write_text(TRAFFIC.format(n=lanes.MIN_LANES + 2))
+    # own speeds (60-85 km/h), so own lengths: enough passes that their steps fill half a
+    # batch (simulate_lanes)
+    f.write_text(TRAFFIC.format(n=lanes.MIN_LANES + 8))
     setup = life.prepare(load_traffic(f))
     prof = setup.profile
     settings = {**setup.base, "profile": {"x0": prof.x0, "dx": prof.dx, "z": np.asarray(prof.z),
@@ -292,3 +294,54 @@ def test_traffic_passes_in_lanes_give_the_same_rows_and_sums(tmp_path, monkeypat
             {k: v for k, v in b.items() if k not in timing}
     for k in sums:
         np.testing.assert_array_equal(sums[k], sums1[k], err_msg=k)
+
+
+@pytest.fixture
+def kept_blocks():
+    lanes.keep_blocks(True)
+    try:
+        yield
+    finally:
+        lanes.keep_blocks(False)
+
+
+def test_a_workers_kept_block_is_reused_only_when_its_records_are_gone(kept_blocks) -> None:
+    a = lanes.make_lane_outputs(50, 3, 4, 2, lanes=20)
+    first = id(a.q.base)  # the block stays alive in the pool: its id is its own
+    a.q[:] = 7.0
+    b = lanes.make_lane_outputs(40, 3, 4, 2, lanes=20)  # a's records live: a new block
+    assert id(b.q.base) != first and np.all(a.q == 7.0) and np.all(b.q == 0.0)
+    del a  # freed: the pool keeps b's block now (an id may then come back)
+    c = lanes.make_lane_outputs(30, 3, 4, 2, lanes=20)  # b's block is the kept one, in use
+    assert id(c.q.base) != id(b.q.base) and np.all(c.q == 0.0)
+    kept = id(c.q.base)
+    del b, c
+    d = lanes.make_lane_outputs(30, 3, 4, 2, lanes=20)  # fits in the free kept block
+    assert id(d.q.base) == kept
+    del d
+    e = lanes.make_lane_outputs(300, 3, 4, 2, lanes=20)  # larger than the kept block
+    assert id(e.q.base) != kept and e.q.shape == (20, 300, 3)
+    f32 = lanes.make_lane_outputs(30, 3, 4, 2, "float32", lanes=20)  # one block per dtype
+    assert f32.q.dtype == np.float32 and id(f32.q.base) != id(e.q.base)
+    lanes.keep_blocks(False)
+    g = lanes.make_lane_outputs(30, 3, 4, 2, lanes=20)
+    assert np.all(g.q == 0.0) and not lanes._BLOCKS
+
+
+def test_batches_in_a_reused_block_are_their_single_runs(kept_blocks, monkeypatch) -> None:
+    """A kept block holds the last batch's values; a shorter batch after a longer one reads
+    none of them (every row a lane reaches is written): the same bits as single runs."""
+    m = load_vehicle("two-axle-planar")
+    n = lanes.MIN_LANES
+    roads = _roads(m, n)
+    speeds = [14.0 + 0.1 * i for i in range(n)]
+    reused = []
+    real = lanes._block
+    monkeypatch.setattr(lanes, "_block",
+                        lambda *a: (lambda b: reused.append(b.base is not None) or b)(real(*a)))
+    simulate_lanes(m, roads, speeds, 8.0, dt=4e-3, as_record=True)  # records dropped
+    got = simulate_lanes(m, roads[::-1], speeds, 4.0, dt=4e-3, as_record=True)
+    assert reused == [False, True]  # a new block, then the kept one
+    for i in (0, 5, n - 1):
+        _same(got[i], simulate(m, roads[::-1][i], speeds[i], duration=4.0, dt=4e-3,
+                               as_record=True))

@@ -28,7 +28,8 @@ def run_cmd(
     retry_failed: bool = typer.Option(False, "--retry-failed",
                                       help="Run the scenarios that failed before again."),
     chunk_size: int = typer.Option(None, "--chunk-size", min=1,
-                                   help="Scenarios per task (default: automatic, at most 8)."),
+                                   help="Scenarios per task, at most (default: automatic, "
+                                   "at most 32, each case's scenarios together)."),
     progress: bool = typer.Option(None, "--progress/--no-progress",
                                   help="Progress bar on stderr (default: on terminals)."),
     duration: str = typer.Option(None, "--duration",

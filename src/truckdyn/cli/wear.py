@@ -79,7 +79,9 @@ def run_cmd(
     workers: int = typer.Option(None, "--workers", help="Worker processes (default: all cores)."),
     scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler tcp://HOST:PORT."),
     cluster: str = typer.Option(None, "--cluster", help="'local': a Dask LocalCluster."),
-    chunk_size: int = typer.Option(None, "--chunk-size", min=1, help="Passes per task."),
+    chunk_size: int = typer.Option(None, "--chunk-size", min=1,
+                                   help="Passes per task, at most (default: automatic, the "
+                                   "passes of a type and payload together)."),
     progress: bool = typer.Option(None, "--progress/--no-progress",
                                   help="Progress lines on stderr (default: on terminals)."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),

@@ -30,6 +30,8 @@ writes it) and held at rest from there, so that it costs the others nothing.
 
 from __future__ import annotations
 
+import sys
+import threading
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -85,20 +87,57 @@ def lane_record_bytes(nrec: int, n: int, ne: int, nc: int, dtype: str = "float64
     return nrec * (3 * n + 2 * ne + nc) * np.dtype(dtype).itemsize
 
 
+#: a worker process's output block, by dtype, kept for its next batch (:func:`keep_blocks`)
+_BLOCKS: dict[str, np.ndarray] = {}
+_KEEP = [False]
+_BLOCK_LOCK = threading.Lock()
+
+
+def keep_blocks(on: bool = True) -> None:
+    """Keep the last batch's output block in this process and reuse it for the next batch
+    whose records fit and when no records of the last one are alive (the study and road-life
+    workers turn it on: they run batch after batch). A fresh block is new memory, every page
+    of which the system faults in at its first write; the lanes write hundreds of MB
+    (BENCHMARKS.md). Off (the default), every batch gets a new zeroed block, and a notebook's
+    process holds no memory between its calls."""
+    with _BLOCK_LOCK:
+        _KEEP[0] = bool(on)
+        if not on:
+            _BLOCKS.clear()
+
+
+def _block(size: int, dtype: np.dtype) -> np.ndarray:
+    """A flat block of ``size`` values for :func:`make_lane_outputs` (call with the lock)."""
+    if not _KEEP[0]:
+        return np.zeros(size, dtype)
+    b = _BLOCKS.get(dtype.str)
+    # the references to a kept block: the dict's, ``b`` and getrefcount's argument; every
+    # record of a batch is a view of it (its base), so more means a batch's records live on
+    if b is not None and b.size >= size and sys.getrefcount(b) == 3:
+        return b[:size]
+    b = np.zeros(size, dtype)
+    _BLOCKS[dtype.str] = b  # the one it replaces is freed when its records are
+    return b
+
+
 def make_lane_outputs(nrec: int, n: int, ne: int, nc: int, dtype: str = "float64",
                       lanes: int = LANES) -> LaneOutputs:
-    """Zeroed :class:`LaneOutputs` of the first ``lanes`` lanes (the others, filling up a
-    batch, are not recorded), carved out of one block (as
-    :func:`~truckdyn.solve.engine.make_outputs` does, for its page faults)."""
+    """:class:`LaneOutputs` of the first ``lanes`` lanes (the others, filling up a batch, are not
+    recorded), carved out of one block (as :func:`~truckdyn.solve.engine.make_outputs` does,
+    for its page faults): zeroed, or with :func:`keep_blocks` on, the kept block when it fits
+    and is free, holding the last batch's values (every record row that a lane's run reaches
+    is written, and no other row is read)."""
     shapes = ((n,), (n,), (n,), (ne,), (ne,), (nc,))
-    block = np.zeros(lanes * nrec * sum(w for (w,) in shapes), np.dtype(dtype))
-    parts = []
-    o = 0
-    for (w,) in shapes:
-        size = lanes * nrec * w
-        parts.append(block[o:o + size].reshape(lanes, nrec, w))
-        o += size
-    return LaneOutputs(*parts)
+    with _BLOCK_LOCK:  # the check and the views at once: another thread sees the block taken
+        block = _block(lanes * nrec * sum(w for (w,) in shapes), np.dtype(dtype))
+        parts = []
+        o = 0
+        for (w,) in shapes:
+            size = lanes * nrec * w
+            parts.append(block[o:o + size].reshape(lanes, nrec, w))
+            o += size
+        del block
+        return LaneOutputs(*parts)
 
 
 def lanes_supported(vm: EngineModel, n_actuators: int, n_modes: int, exponential: bool) -> bool:
@@ -387,5 +426,5 @@ def integrate_lanes(vm: EngineModel, rd: RoadData, nstate: int, s_init: np.ndarr
     return status
 
 
-__all__ = ["LANE_MEMORY", "MIN_LANES", "LaneOutputs", "integrate_lanes", "lane_record_bytes",
-           "lanes_and_singles", "lanes_supported", "make_lane_outputs"]
+__all__ = ["LANE_MEMORY", "MIN_LANES", "LaneOutputs", "integrate_lanes", "keep_blocks",
+           "lane_record_bytes", "lanes_and_singles", "lanes_supported", "make_lane_outputs"]

@@ -304,8 +304,12 @@ def run_chunk(settings: dict[str, Any], scenarios: list[dict[str, Any]]) -> list
 
 def warm_up() -> float:
     """Load the compiled engine and its lanes in this process (0.2 s runs of the quarter
-    truck); seconds."""
+    truck), and keep the lanes' output block from batch to batch
+    (:func:`truckdyn.solve.lanes.keep_blocks`: a worker runs one after the other); seconds."""
     t0 = time.perf_counter()
+    from truckdyn.solve.lanes import keep_blocks
+
+    keep_blocks(True)
     if not _WARM["done"]:
         from truckdyn.road.generate import generate_profile
         from truckdyn.solve.lanes import MIN_LANES
