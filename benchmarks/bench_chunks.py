@@ -4,7 +4,8 @@ benchmarks/bench_chunks.py [--quick]).
 ``bench_batch.py`` measures a task of ``LANES`` runs of one vehicle; this measures what the
 drivers hand the workers. A road life (:func:`truckdyn.wear.life.run_wear`) and a study
 (:func:`truckdyn.study.run.run_study`) run in this process, their tasks one after the other, cut
-as for two workers (the automatic chunk size), so that the CPU time is a worker's:
+as for two workers (the automatic chunk size), the lanes' output block kept as a worker keeps
+it, so that the CPU time is a worker's:
 
 - **cut by count** (the automatic size, consecutive runs in the drivers' order: what they did
   before ``study.chunks.lane_chunks``);
@@ -214,6 +215,7 @@ def main() -> None:
     vehicles = ["two-axle-planar"] if args.quick else ["two-axle-planar",
                                                        "truck-trailer-planar"]
     tmp = Path(tempfile.mkdtemp(prefix="bench-chunks-"))
+    lanes.keep_blocks(True)  # as the workers do (study.worker.warm_up)
     try:
         for v in vehicles:
             for payload in ("fixed", "normal"):
@@ -222,6 +224,7 @@ def main() -> None:
         for v in vehicles:
             study(v, 3, tmp)
     finally:
+        lanes.keep_blocks(False)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
