@@ -29,32 +29,12 @@ from typing import Any
 
 import numpy as np
 
+from bench_batch import TRAFFIC as BATCH_TRAFFIC
 from truckdyn.solve import lanes
 
-TRAFFIC = """
-name = "bench-chunks"
-seed = 3
-[volume]
-vehicles_per_day = 800
-[[vehicles]]
-name = "truck"
-vehicle = "{vehicle}"
-share = 1.0
-payload = {payload}
-speed = {{ distribution = "normal", mean = "72 km/h", std = "4 km/h" }}
-wander = "0.2 m"
-[section]
-start = "50 m"
-length = "200 m"
-grid = "0.25 m"
-[life]
-years = 1
-updates = 1
-passes_per_update = {n}
-[road]
-profile = "C"
-seed = 4
-"""
+# bench_batch's traffic, with a payload
+TRAFFIC = BATCH_TRAFFIC.replace("share = 1.0\n", "share = 1.0\npayload = {payload}\n")
+assert "{payload}" in TRAFFIC
 
 PAYLOADS = {"fixed": "1.0",
             "normal": '{ distribution = "normal", mean = 0.8, std = 0.2, min = 0.0, max = 1.0 }'}
