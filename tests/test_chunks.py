@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from truckdyn.solve import lanes
-from truckdyn.study.chunks import lane_chunks
+from truckdyn.study.chunks import lane_chunks, lane_task_size
 
 
 def _check(items: list[tuple[int, int | None]], tasks: list[list[tuple[int, int | None]]],
@@ -57,9 +57,6 @@ def test_the_groups_stay_together(size: int, lane_size: int) -> None:
     _check(items, tasks, size, lane_size, 16)
     if lane_size >= 27:
         assert [len(t) for t in tasks] == [27, 27]
-    # cut by count, no task of 7 could have filled half a batch
-    by_count = [items[i:i + size] for i in range(0, len(items), size)]
-    assert size >= 16 or all(len(t) < 16 for t in by_count)
 
 
 def test_long_groups_are_cut_in_pieces_that_fill_a_batch() -> None:
@@ -104,6 +101,13 @@ def test_the_items_are_read_lazily() -> None:
     first = next(it)
     assert [x[1] for x in first] == [0] * 20 and read[0] <= 41
     assert sum(len(t) for t in it) + len(first) == 10_000
+
+
+def test_a_chosen_size_bounds_a_groups_tasks_and_the_automatic_one_lets_it_fill_a_batch(
+        ) -> None:
+    assert lane_task_size(7, chosen=True) == 7
+    assert lane_task_size(7, chosen=False) == lanes.LANES
+    assert lane_task_size(50, chosen=False) == 50
 
 
 def test_bad_size() -> None:

@@ -4,10 +4,11 @@ A worker integrates the runs of a task that share a vehicle (a study's scenarios
 :func:`~truckdyn.study.worker.lane_key`, a road life's passes of one type and payload) in the
 engine's lanes, several per compiled call, when there are at least
 :data:`~truckdyn.solve.lanes.MIN_LANES` of them in the task (:mod:`truckdyn.solve.lanes`; a
-batch runs them 1.5-3 times as fast as one per call, BENCHMARKS.md). Cut into tasks blindly, by
-count, a group of runs is split across tasks, and its parts fall below that threshold: a study
-of 12 cases of 24 scenarios cut in tasks of 13 ran none of them in lanes, nor did the default
-road life (200 passes) on two workers. :func:`lane_chunks` cuts along the groups instead.
+full batch runs them 1.7-4 times as fast as one per call, BENCHMARKS.md). Cut into tasks by
+count, a group of runs is split across tasks, and its parts fall below that threshold: on two
+workers the chapter's study (2 cases of 27 scenarios, tasks of 7) ran none of its scenarios in
+lanes, nor did the default road life (200 passes, chunks of 13) any pass. :func:`lane_chunks`
+cuts along the groups instead; :func:`lane_task_size` is how large a group's task may be.
 """
 
 from __future__ import annotations
@@ -33,6 +34,16 @@ def _pieces(run: list[T], lane_size: int, least: int) -> tuple[list[list[T]], li
     if len(rest) >= least:
         return [run[:lane_size], rest], []
     return [run[:lane_size]], rest
+
+
+def lane_task_size(size: int, chosen: bool) -> int:
+    """The most runs of one group in a task: ``size`` when the user chose it (it bounds every
+    task), else at least a full batch (:data:`~truckdyn.components.base.LANES`), so that a
+    group fills the lanes even where the automatic size, set for the workers' balance, is
+    smaller."""
+    from truckdyn.components.base import LANES
+
+    return size if chosen else max(size, LANES)
 
 
 def lane_chunks(items: Iterable[T], key: Callable[[T], Hashable | None], size: int,
@@ -92,4 +103,4 @@ def lane_chunks(items: Iterable[T], key: Callable[[T], Hashable | None], size: i
         mixed = mixed[size:]
 
 
-__all__ = ["lane_chunks"]
+__all__ = ["lane_chunks", "lane_task_size"]

@@ -210,11 +210,9 @@ def run_study(spec: StudySpec, store: str | Path | Store, *,
         if todo == 0:
             return summary
         size = chunk_size or spec.chunk_size or auto_chunk_size(todo, max(ex.workers, 1))
-        # a chosen chunk size bounds every task; the automatic one lets a group of scenarios
-        # that can share the engine's lanes fill a batch of them
-        from truckdyn.components.base import LANES
+        from truckdyn.study.chunks import lane_task_size
 
-        lane_size = size if (chunk_size or spec.chunk_size) else max(size, LANES)
+        lane_size = lane_task_size(size, bool(chunk_size or spec.chunk_size))
         settings = spec.worker_settings()
         params, metrics = spec.parameters, spec.metrics
         bar = _Progress(todo, f"study {spec.name}", progress)

@@ -305,14 +305,14 @@ def pass_chunks(passes: list[dict[str, Any]], size: int, lanes: bool = True
     """An epoch's passes still to run as chunks (tasks) of ``size``, each vehicle type at one
     payload together (:func:`lane_runs` batches a chunk's passes of one type and payload):
     the passes ordered by type and payload (the plan's order within each), and cut by
-    :func:`~truckdyn.study.chunks.lane_chunks` with up to ``max(size, LANES)`` passes of one
-    type and payload in a chunk (``lanes`` False: at most ``size``, a chosen chunk size)."""
-    from truckdyn.components.base import LANES
-    from truckdyn.study.chunks import lane_chunks
+    :func:`~truckdyn.study.chunks.lane_chunks`, up to
+    :func:`~truckdyn.study.chunks.lane_task_size` passes of one type and payload in a chunk
+    (``lanes`` False: ``size`` is a chosen chunk size and bounds every chunk)."""
+    from truckdyn.study.chunks import lane_chunks, lane_task_size
 
     order = sorted(passes, key=lambda p: (p["type"], p["payload"]))  # stable
     return list(lane_chunks(order, lambda p: (p["type"], p["payload"]), size,
-                            max(size, LANES) if lanes else size))
+                            lane_task_size(size, not lanes)))
 
 
 _STATIC: dict[str, dict[str, Any]] = {}
