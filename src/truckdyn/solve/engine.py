@@ -197,7 +197,11 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
          fe: np.ndarray, ve: np.ndarray, zk: np.ndarray) -> None:
     n = q.shape[0] - 1  # the last slot is the padding sink (always zero in q, qd)
     ne = vm.kind.shape[0]
-    nm = eta.shape[0]
+    # ``sd`` None: no structure (``ctl`` None: no controller); numba prunes their code at
+    # compile time (``nm`` the constant 0), so a run without them compiles and runs none of it
+    nm = 0
+    if sd is not None:
+        nm = eta.shape[0]
     # on rigid road the road under the contacts depends on the time only: RK4's stages 2 and
     # 3 share their half step, and stage 4 is the next step's stage 1, so that two of every
     # four stages find the rows they need already in zr, zrd (zk: the half step they hold)
@@ -205,7 +209,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     zk[0] = hk
     for i in range(zr.shape[0] if fresh else 0):
         z, zd = _road(i, hk, rd)
-        if nm > 0:
+        if sd is not None:
             v = rd.veh[i]
             s = shapes_at(sd, rd.pos[v, hk] + rd.offs[i], rd.lat[i], phi[i], dphi[i])
             on[i] = s
@@ -226,8 +230,9 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         zrd[i] = zd
     for m in range(nm):
         gen[m] = 0.0
-    if ctl.cont.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
-        continuous_commands(ctl, q, qd, zr, vm.par)
+    if ctl is not None:
+        if ctl.cont.shape[0] > 0:  # continuous-time controllers: commands from this stage's state
+            continuous_commands(ctl, q, qd, zr, vm.par)
     for e in range(ne):
         x = vm.x0[e]
         v = 0.0
@@ -247,12 +252,13 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
     for e in range(ne):
         f = element_eval_at(vm.kind[e], vm.par, e, xe[e], ve[e], st, vm.soff[e], dst)
         fe[e] = f
-        r = vm.rin[e]
-        if nm > 0 and r >= 0 and on[r] >= 0:
-            so = on[r]
-            for mm in range(sd.m0[so], sd.m1[so]):
-                m = np.uint64(mm)
-                gen[m] += phi[r, m] * f
+        if sd is not None:
+            r = vm.rin[e]
+            if r >= 0 and on[r] >= 0:
+                so = on[r]
+                for mm in range(sd.m0[so], sd.m1[so]):
+                    m = np.uint64(mm)
+                    gen[m] += phi[r, m] * f
     # the accelerations row by row, each summed in a register: a scatter into qdd from every
     # element chained a store and a load of the same coordinate through memory per term
     for i in range(n):
@@ -268,7 +274,7 @@ def _rhs(q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: n
         if t < t1:
             a -= vm.hr_v[t] * fe[np.uint64(vm.hr_e[t])]
         qdd[i] = a + b
-    if nm > 0:
+    if sd is not None:
         # modes by ETDRK4: their forcing only (tyres, nonlinear foundation); modes of a
         # structure with a full damping block (classical RK4): their whole acceleration
         for m in range(nm):
@@ -309,21 +315,36 @@ def integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData
     separate compiled signatures of one function). :func:`_integrate` allocates the work
     arrays; the steps run in :func:`_steps`, compiled without numba's reference-counting
     runtime.
+
+    In the same way a run without structures gets ``None`` for ``sd`` and ``ms``, and a
+    passive vehicle ``None`` for ``ctl``: numba prunes their code, and a run with none of them
+    (most runs) compiles and runs a loop without it (7-12 % fewer instructions a step, counted
+    by valgrind; BENCHMARKS.md). The variants are set by these types, never by the vehicle:
+    at most eight signatures (the scheme, structures and controllers each present or not).
     """
-    _integrate(vm, ctl, rd, sd, ms, xs if xs.on != 0 else None, nstate, s_init, dt, nsteps,
-               rec_every, q_init, qd_init, out)
+    controlled = ctl.el.shape[0] + ctl.cont.shape[0] + ctl.samp.shape[0] > 0
+    structure = sd.omega.shape[0] > 0
+    _integrate(vm, ctl if controlled else None, rd, sd if structure else None,
+               ms if structure else None, xs if xs.on != 0 else None, nstate, s_init, dt,
+               nsteps, rec_every, q_init, qd_init, out)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-               ms: ModalStep, xs: StiffStep | None, nstate: int, s_init: np.ndarray, dt: float,
-               nsteps: int, rec_every: int, q_init: np.ndarray, qd_init: np.ndarray,
-               out: Outputs) -> None:
-    """The work arrays and the step loop of :func:`integrate` (``xs`` None: RK4)."""
+def _integrate(vm: EngineModel, ctl: ControlData | None, rd: RoadData,
+               sd: StructureData | None, ms: ModalStep | None, xs: StiffStep | None,
+               nstate: int, s_init: np.ndarray, dt: float, nsteps: int, rec_every: int,
+               q_init: np.ndarray, qd_init: np.ndarray, out: Outputs) -> None:
+    """The work arrays and the step loop of :func:`integrate` (``xs`` None: RK4; ``sd``,
+    ``ms`` None: no structure; ``ctl`` None: no controller)."""
     n = q_init.shape[0]
     ne = vm.kind.shape[0]
     nin = rd.prof.shape[0]
-    nm = sd.omega.shape[0]
+    nm = 0
+    if sd is not None:
+        nm = sd.omega.shape[0]
+    na = 0
+    if ctl is not None:
+        na = ctl.el.shape[0]
     ns = nstate + MAXSTATE  # padding so that every element sees MAXSTATE slots
     q = np.zeros(n + 1)  # slot n: the sink of the padded rows
     qd = np.zeros(n + 1)
@@ -336,7 +357,7 @@ def _integrate(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureDat
     if xs is not None:
         nr = xs.lam.shape[0]
         nd = xs.didx.shape[0]
-    wk = make_work(n, ns, ne, nin, nm, nr, nd, ctl.el.shape[0])
+    wk = make_work(n, ns, ne, nin, nm, nr, nd, na)
     _steps(vm, ctl, rd, sd, ms, xs, nstate, dt, nsteps, rec_every, q, qd, st,
            np.zeros(nm), np.zeros(nm), wk, out)
 
@@ -757,8 +778,9 @@ def _kink_substeps(vm: EngineModel, xs: StiffStep, h: float, q: np.ndarray, qd: 
 
 
 @njit(cache=True, fastmath=FASTMATH, **RHS_OPTIONS)
-def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
-           ms: ModalStep, xs: StiffStep | None, nstate: int, dt: float, nsteps: int, rec_every: int,
+def _steps(vm: EngineModel, ctl: ControlData | None, rd: RoadData, sd: StructureData | None,
+           ms: ModalStep | None, xs: StiffStep | None, nstate: int, dt: float, nsteps: int,
+           rec_every: int,
            q: np.ndarray, qd: np.ndarray, st: np.ndarray, eta: np.ndarray, etad: np.ndarray,
            wk: Work, out: Outputs) -> None:
     """The step loop of :func:`integrate`: the four RK4 stages in one loop around one inlined
@@ -768,10 +790,13 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
     n = q.shape[0] - 1
     ne = vm.kind.shape[0]
     nin = rd.prof.shape[0]
-    nm = eta.shape[0]
+    nm = 0  # ``sd``/``ms``, ``ctl`` None: their code pruned at compile time (see _rhs)
+    if sd is not None:
+        nm = eta.shape[0]
     ns = st.shape[0]
-    na = ctl.el.shape[0]
-    nsa = ctl.samp.shape[0]
+    na = 0
+    if ctl is not None:
+        na = ctl.el.shape[0]
     qt = wk.qt
     vs = wk.vs
     acc = wk.acc
@@ -792,8 +817,9 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
     status[1] = -1
     status[2] = -1
     for step in range(nsteps + 1):
-        if nsa > 0:
-            sampled_commands(ctl, q, qd, acc[3], zr, vm.par)
+        if ctl is not None:
+            if ctl.samp.shape[0] > 0:
+                sampled_commands(ctl, q, qd, acc[3], zr, vm.par)
         for k in range(4):
             hk = 2 * step + (k + 1) // 2
             if k == 0:
@@ -811,24 +837,25 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                 rk4_first_order(c, k, nstate, st, dst, stt)
                 if xs is not None:
                     _exp_stage(k, h, xs, st, qt, vs, stt, wk)
-                for m in range(nm):
-                    if ms.etd[m] != 0:
-                        if k < 3:  # a = E2 u + q N(u);  b = E2 u + q N(a)
-                            g = ea[k - 1, m]
-                            e0 = eta[m]
-                            e1 = etad[m]
-                        else:  # c = E2 a + q (2 N(b) - N(u))
-                            g = 2.0 * ea[2, m] - ea[0, m]
-                            e0 = wk.eta_a[m]
-                            e1 = wk.etad_a[m]
-                        et[m] = ms.E2[0, 0, m] * e0 + ms.E2[0, 1, m] * e1 + ms.q[0, m] * g
-                        ev[k, m] = ms.E2[1, 0, m] * e0 + ms.E2[1, 1, m] * e1 + ms.q[1, m] * g
-                    else:
-                        et[m] = eta[m] + c * ev[k - 1, m]
-                        ev[k, m] = etad[m] + c * ea[k - 1, m]
-                    if k == 1:
-                        wk.eta_a[m] = et[m]
-                        wk.etad_a[m] = ev[1, m]
+                if ms is not None:
+                    for m in range(nm):
+                        if ms.etd[m] != 0:
+                            if k < 3:  # a = E2 u + q N(u);  b = E2 u + q N(a)
+                                g = ea[k - 1, m]
+                                e0 = eta[m]
+                                e1 = etad[m]
+                            else:  # c = E2 a + q (2 N(b) - N(u))
+                                g = 2.0 * ea[2, m] - ea[0, m]
+                                e0 = wk.eta_a[m]
+                                e1 = wk.etad_a[m]
+                            et[m] = ms.E2[0, 0, m] * e0 + ms.E2[0, 1, m] * e1 + ms.q[0, m] * g
+                            ev[k, m] = ms.E2[1, 0, m] * e0 + ms.E2[1, 1, m] * e1 + ms.q[1, m] * g
+                        else:
+                            et[m] = eta[m] + c * ev[k - 1, m]
+                            ev[k, m] = etad[m] + c * ea[k - 1, m]
+                        if k == 1:
+                            wk.eta_a[m] = et[m]
+                            wk.etad_a[m] = ev[1, m]
             _rhs(qt, vs[k], stt, et, ev[k], hk, vm, ctl, rd, sd, zr, wk.zrd, wk.phi,
                  wk.dphi, wk.on, wk.gen, acc[k], dst[k], ea[k], xe, fe, ve, wk.zk)
             if xs is not None:
@@ -849,10 +876,11 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
                         wk.rf[e] = fe[e]
                     for i in range(nin):
                         wk.rz[i] = zr[i]
-                    for a in range(na):
-                        e = ctl.el[a]
-                        wk.rc[a] = vm.par[e, 0]
-                        wk.rp[a] = fe[e] * ve[e]
+                    if ctl is not None:
+                        for a in range(na):
+                            e = ctl.el[a]
+                            wk.rc[a] = vm.par[e, 0]
+                            wk.rp[a] = fe[e] * ve[e]
                 if step == nsteps:
                     break
         if to_rec == 0:
@@ -908,15 +936,16 @@ def _steps(vm: EngineModel, ctl: ControlData, rd: RoadData, sd: StructureData,
             _exp_update(h, xs, q, qd, st, wk)
             if xs.sflag != 0:
                 _kink_substeps(vm, xs, h, q, qd, st, wk, na == 0)
-        for m in range(nm):
-            if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
-                gab = 2.0 * (ea[1, m] + ea[2, m])
-                e0 = eta[m]
-                e1 = etad[m]
-                eta[m] = (ms.E[0, 0, m] * e0 + ms.E[0, 1, m] * e1 + ms.f1[0, m] * ea[0, m]
-                          + ms.f2[0, m] * gab + ms.f3[0, m] * ea[3, m])
-                etad[m] = (ms.E[1, 0, m] * e0 + ms.E[1, 1, m] * e1 + ms.f1[1, m] * ea[0, m]
-                           + ms.f2[1, m] * gab + ms.f3[1, m] * ea[3, m])
-            else:
-                eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])
-                etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])
+        if ms is not None:
+            for m in range(nm):
+                if ms.etd[m] != 0:  # u+ = E u + f1 N(u) + 2 f2 (N(a) + N(b)) + f3 N(c)
+                    gab = 2.0 * (ea[1, m] + ea[2, m])
+                    e0 = eta[m]
+                    e1 = etad[m]
+                    eta[m] = (ms.E[0, 0, m] * e0 + ms.E[0, 1, m] * e1 + ms.f1[0, m] * ea[0, m]
+                              + ms.f2[0, m] * gab + ms.f3[0, m] * ea[3, m])
+                    etad[m] = (ms.E[1, 0, m] * e0 + ms.E[1, 1, m] * e1 + ms.f1[1, m] * ea[0, m]
+                               + ms.f2[1, m] * gab + ms.f3[1, m] * ea[3, m])
+                else:
+                    eta[m] += h / 6.0 * (etad[m] + 2.0 * ev[1, m] + 2.0 * ev[2, m] + ev[3, m])
+                    etad[m] += h / 6.0 * (ea[0, m] + 2.0 * ea[1, m] + 2.0 * ea[2, m] + ea[3, m])
