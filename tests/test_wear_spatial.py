@@ -149,3 +149,33 @@ def test_peaks() -> None:
     v = np.array([1, 1, 1, 5, 1, 1, 1, 1, 1, 2.0])
     pk = spatial.peaks(v, x)
     assert pk["max"] == 5 and pk["x_max_m"] == 3.0 and pk["mean"] == pytest.approx(1.5)
+
+
+def test_a_pass_that_fails_in_its_reduction_adds_nothing(settings: dict, monkeypatch) -> None:
+    # a road life keeps going past a failed pass (its row says so); the chunk's sums must then
+    # hold the other passes only. The error comes after every wheel's loads were read (the
+    # damage tables), where the reduction used to have added their load powers already
+    from truckdyn.damage.pavement import ResponseTable
+
+    n_x, fs = 120, 40e3
+    sums = _sums(settings, n_x)
+    sample = {"type": 0, "wander": 0.0}
+    f = fs * (1.0 + 0.1 * np.sin(np.linspace(0.0, 9.0, n_x)))
+    P.reduce_pass(settings, sums, _wheels([f, f], fs), sample, 2.0)
+    before = {k: v.copy() for k, v in sums.items()}
+
+    def broken(*_a, **_k):
+        raise FloatingPointError("a table that cannot be made")
+
+    monkeypatch.setattr(ResponseTable, "damage_tables_many", broken)
+    with pytest.raises(FloatingPointError):
+        P.reduce_pass(settings, sums, _wheels([1.1 * f, f], fs), sample, 2.0)
+    for k, v in before.items():
+        assert np.array_equal(sums[k], v), k
+    monkeypatch.undo()
+    # and a pass that succeeds after it adds as it would have without the failure
+    again = {k: v.copy() for k, v in before.items()}
+    P.reduce_pass(settings, sums, _wheels([f, f], fs), sample, 2.0)
+    P.reduce_pass(settings, again, _wheels([f, f], fs), sample, 2.0)
+    for k in sums:
+        assert np.array_equal(sums[k], again[k]), k

@@ -142,7 +142,11 @@ def wheel_loads(ds: Any, model: Any, x: np.ndarray) -> list[dict[str, Any]]:
 
 def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: list[dict],
                 sample: dict[str, Any], weight: float) -> dict[str, float]:
-    """Add one pass's wheels to ``sums`` (see the module docstring); its scalar results."""
+    """Add one pass's wheels to ``sums`` (see the module docstring); its scalar results.
+
+    Everything is computed before the first addition to ``sums``, so that a pass that fails
+    (an error anywhere in its reduction) adds nothing: its row is failed and the sums hold the
+    other passes only. The additions are in the same order as ever (the same bits)."""
     from truckdyn.damage.transfer import STANDARD_AXLE
 
     tab = _table(settings)
@@ -161,13 +165,13 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
     expo = np.asarray(EXPONENTS, dtype=float)
     kk = int(tab.loads.size)
     dl = float(tab.loads[1] - tab.loads[0])
+    loads = []  # (force history, static load, side) of each wheel
     per_tyre = []  # (side, tyre arrangement, load per tyre)
     reach: dict[str, tuple[int, int]] = {}  # the table rows each arrangement's loads read
     tyres_y: dict[str, np.ndarray] = {}  # each arrangement's tyres across the road (m)
     for wh in wheels:
         f, fs, s = np.ascontiguousarray(wh["force"], dtype=float), wh["static"], wh["side"]
-        add_powers(f, weight, expo, sums["agg"][:, s, :])
-        sums["agg_static"][:, s] += weight * fs ** expo
+        loads.append((f, fs, s))
         pattern[s] += f - fs
         stat_tot[s] += fs
         axle_force[wh["index"]] = axle_force.get(wh["index"], 0.0) + f
@@ -189,26 +193,33 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
                                   [slice(*reach[kind]) for kind in kinds for _y in lateral])
     tables = {kind: np.stack(made[i * nl:(i + 1) * nl]) for i, kind in enumerate(kinds)}
     centre = lateral.index(0.0) if 0.0 in lateral else -1
-    for s, kind, f_tyre in per_tyre:
-        out_fat += add_damage(f_tyre, dl, kk, tables[kind], reach[kind][0], weight,
-                              sums["fatigue"][s], sums["subgrade"][s], sums["rut"][s], centre)
     k = sample["type"]
+    patterns = []  # (side, the pass's load pattern along it, its square sum)
     for s in (0, 1):
         if stat_tot[s] > 0:
             p = pattern[s] / stat_tot[s]
             p = p - p.mean()
-            sums["pattern"][k, s] += p
-            sums["pattern_sq"][k, s] += float(p @ p)
-    sums["pattern_n"][k] += 1
+            patterns.append((s, p, float(p @ p)))
     e_dyn = sum(float(np.mean((axle_force[a] / STANDARD_AXLE) ** 4)) for a in axle_force)
     e_sta = sum((axle_static[a] / STANDARD_AXLE) ** 4 for a in axle_static)
+    gross = sum(axle_static.values())
+    dlc = [float(np.std(axle_force[a]) / axle_static[a]) for a in sorted(axle_force)
+           if axle_static[a] > 0]
+    # the pass's additions to the sums: none before this point
+    for f, fs, s in loads:
+        add_powers(f, weight, expo, sums["agg"][:, s, :])
+        sums["agg_static"][:, s] += weight * fs ** expo
+    for s, kind, f_tyre in per_tyre:
+        out_fat += add_damage(f_tyre, dl, kk, tables[kind], reach[kind][0], weight,
+                              sums["fatigue"][s], sums["subgrade"][s], sums["rut"][s], centre)
+    for s, p, p2 in patterns:
+        sums["pattern"][k, s] += p
+        sums["pattern_sq"][k, s] += p2
+    sums["pattern_n"][k] += 1
     sums["esal"] += weight * e_dyn
     sums["esal_static"] += weight * e_sta
     sums["weight"] += weight
     sums["passes"] += 1
-    gross = sum(axle_static.values())
-    dlc = [float(np.std(axle_force[a]) / axle_static[a]) for a in sorted(axle_force)
-           if axle_static[a] > 0]
     return {"esal": e_dyn, "esal_static": e_sta, "gross_weight_N": gross,
             "dlc_max": max(dlc) if dlc else float("nan"),
             "fatigue_strain_out_of_range": out_fat}
