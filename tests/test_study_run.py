@@ -162,6 +162,28 @@ def test_dask_settings_are_one_future_keyed_by_their_content() -> None:
         ex.close()
 
 
+def test_two_local_clusters_at_once_take_no_fixed_port() -> None:
+    """A scheduler starts its HTTP server even with the dashboard off, on port 8787 unless told
+    otherwise: a second study or road life on the same machine then warned that the port was
+    taken. Each local cluster now takes a free loopback port."""
+    import warnings
+
+    a, b = DaskExecutor(workers=1), DaskExecutor(workers=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        a.start()
+        try:
+            b.start()
+            try:
+                ports = [ex.cluster.scheduler.http_server.port for ex in (a, b)]
+            finally:
+                b.close()
+        finally:
+            a.close()
+    assert not [w for w in caught if "already in use" in str(w.message)]
+    assert ports[0] != ports[1]
+
+
 def test_time_histories_are_kept_per_scenario(tmp_path: Path) -> None:
     import xarray as xr
 

@@ -284,9 +284,13 @@ class DaskExecutor:
                                  f"{self.connect_timeout:g} s ({exc})") from None
         else:
             n = self.local_workers or default_workers()
+            # no dashboard; the scheduler's HTTP server (which it starts regardless) on a free
+            # loopback port: on its default 8787 a second cluster warned that it was taken
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", scheduler_port=0,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+                                        dashboard_address=None, silence_logs=logging.ERROR,
+                                        scheduler_kwargs={"dashboard": False,
+                                                          "dashboard_address": "127.0.0.1:0"})
             self.client = Client(self.cluster, set_as_default=False)
         self.workers = sum(self.client.nthreads().values())
         if self.workers == 0:
