@@ -144,9 +144,11 @@ def reduce_pass(settings: dict[str, Any], sums: dict[str, np.ndarray], wheels: l
                 sample: dict[str, Any], weight: float) -> dict[str, float]:
     """Add one pass's wheels to ``sums`` (see the module docstring); its scalar results.
 
-    Everything is computed before the first addition to ``sums``, so that a pass that fails
-    (an error anywhere in its reduction) adds nothing: its row is failed and the sums hold the
-    other passes only. The additions are in the same order as ever (the same bits)."""
+    Everything that can fail (the damage tables, the load patterns, the scalar results) is
+    computed before the first addition to ``sums``, so that a pass failing there adds
+    nothing: its row is failed and the sums hold the other passes only. The additions that
+    follow are compiled sums and in-place numpy additions, in the same order as ever (the
+    same bits)."""
     from truckdyn.damage.transfer import STANDARD_AXLE
 
     tab = _table(settings)
