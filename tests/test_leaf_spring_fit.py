@@ -303,6 +303,26 @@ def test_coulomb_band_gives_beta_at_its_limit(tmp_path) -> None:
         assert res.params[k] == pytest.approx(true, rel=0.05), k
 
 
+@pytest.mark.parametrize("beta", [1e-7, 1e-6])
+def test_a_nearly_coulomb_band_is_fitted_not_mistaken_for_the_limit(beta: float) -> None:
+    """A transition far shorter than a sample's travel (1e-7 m against steps of 1e-4 m), except
+    near the reversals, where the travel shrinks: the data tell it from the Coulomb band, and
+    the fit must find its minimum, not a nearby one with a wrong unloading envelope that then
+    passes for the Coulomb limit."""
+    spring = FancherLeafSpring(S.k_upper, S.f_upper, S.k_lower, S.f_lower, beta)
+    res = fit_leaf_spring([stepwise_test(spring), sine_cycles_test(spring)])
+    assert res.success and res.extra["limit"] is None
+    for k in FANCHER_PARAMS:
+        assert res.params[k] == pytest.approx(getattr(spring, k), rel=1e-6), k
+    assert res.nrmse < 1e-8
+    noisy = [stepwise_test(spring, noise=0.02, seed=1),
+             sine_cycles_test(spring, noise=0.02, seed=51)]
+    res = fit_leaf_spring(noisy)
+    assert res.success
+    for k in ("k_upper", "f_upper", "k_lower", "f_lower"):
+        assert abs(res.params[k] - getattr(spring, k)) < 4.0 * res.stderr[k], k
+
+
 def test_multi_leaf_friction_truth_is_fitted_with_bounded_work() -> None:
     """Other physics: Dahl interleaf friction whose slip force grows with the load. The fit
     ends within its evaluation budget, reports its quality and the correlated residuals, and

@@ -50,8 +50,9 @@ Starting values come from the data: each sample is labelled with its direction o
 travel since the last reversal; on the long monotone runs, the samples far from a reversal lie on
 an envelope, and straight lines through the loading and the unloading ones start
 ``k_upper, f_upper`` and ``k_lower, f_lower`` (the band clipped to ``>= 0``); ``beta`` starts at
-the best point of a logarithmic scan of the objective with those envelopes; each ``P0`` at the
-first measured load.
+the best point of a logarithmic scan of the objective with those envelopes, from ``1e-8`` to
+``0.5`` of the deflection range (:data:`BETA_SCAN`; a nearly Coulomb band, ``beta`` far below
+a sample's travel, has its minimum near the bottom); each ``P0`` at the first measured load.
 
 Standard errors of the five reported parameters are ``sqrt(diag(s^2 (J^T J)^-1))`` at the optimum
 (``s^2`` the residual variance), valid for independent noise of constant variance; the flags
@@ -125,6 +126,9 @@ FANCHER_LIMITS = {
     "band_high": Limit(0.0, "envelopes that meet at the high end of the tested range"),
 }
 #: The joint limit band_low = band_high = 0: one envelope, no loss
+#: ``beta``'s starting scan: from this fraction of the deflection range to that one, this many
+#: points, logarithmic (about six a decade)
+BETA_SCAN = (1e-8, 0.5, 49)
 FRICTIONLESS = Limit(0.0, "a frictionless spring (no hysteresis band)", implies=("beta",))
 #: f_mean = 0 at the frictionless limit: the linear spring P = k d
 NO_OFFSET = Limit(0.0, "a spring unloaded at its free position (no offset)")
@@ -638,7 +642,10 @@ def _fit_fancher(tests: list[LeafSpringTest], max_nfev: int | None) -> FitResult
     u_env = band.fit_params(np.array([ku, fu, kl, fl, 1.0, *p0s]))
     u_env[2:4] = np.clip(u_env[2:4], 0.0, prange)
     th_env = band.physical(u_env)
-    betas = np.geomspace(1e-4 * span, 0.5 * span, 25)
+    # down to 1e-8 of the range: a band that is nearly Coulomb (beta well below a sample's
+    # travel, except near the reversals) has its own minimum there, which a scan starting at
+    # 1e-4 of the range missed for a nearby one at a wrong lower envelope
+    betas = np.geomspace(BETA_SCAN[0] * span, BETA_SCAN[1] * span, BETA_SCAN[2])
     costs = []
     for b in betas:
         th_env[4] = b
