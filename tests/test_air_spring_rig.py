@@ -121,10 +121,38 @@ def test_fit_recovers_a_closed_spring_with_honest_errors() -> None:
         assert abs(res.params["polytropic_index"] - 1.4) < 0.02
         assert res.params["volume"] == pytest.approx(sp.volume, rel=0.02)
         assert res.params["area"] == pytest.approx(sp.area, rel=1e-3)
-    # the standard errors describe the scatter of repeated fits (6 seeds: within a factor 2.5)
+    # the standard errors describe the scatter of repeated fits (6 seeds: within a factor 2.5).
+    # The index is 1.4 here, its upper bound (adiabatic): about 40 % of the fits end on it, so
+    # the scatter of the index and of the volume it is tied to is smaller than their errors
+    # (those of an interior optimum; test_standard_errors_hold_when_the_noise_differs_between_
+    # tests checks them at n = 1.3): for these two only that the errors are not too small
     scatter = np.std(np.array(est), axis=0, ddof=1)
     for k, s in zip(names, scatter, strict=True):
-        assert 0.4 < s / res.stderr[k] < 2.5, (k, s, res.stderr[k])
+        low = 0.0 if k in ("volume", "polytropic_index") else 0.4
+        assert low < s / res.stderr[k] < 2.5, (k, s, res.stderr[k])
+
+
+def test_standard_errors_hold_when_the_noise_differs_between_tests() -> None:
+    """The rig's noise is a fraction of each test's spread, so the tests differ in noise level.
+    Over 60 seeds the z-scores (error / standard error) of every parameter must have an RMS
+    within the 3-sigma band of 60 standard normal ones (chi^2_60: 0.67-1.24). One residual
+    variance for all the records gave 1.26-1.40 for the area gradient, the volume and the
+    index. The index is 1.3 here, inside its bounds [1, 1.4]: at 1.4 some 40 % of the fits end
+    on the bound, and the scatter is then smaller than an interior optimum's error."""
+    sp = replace(DEFAULT_AIR_SPRING, polytropic_index=1.3)
+    names = free_parameters("none")
+    z = []
+    for seed in range(60):
+        data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
+                                noise=0.01, seed=seed)
+        res = fit_air_spring(data)
+        assert res.success, res.message
+        z.append([(res.params[k] - _true(sp, k)) / res.stderr[k] for k in names])
+        flags = res.identifiability.flags
+        for k in names:  # the flags' errors: the same per-record variances (white residuals)
+            assert flags[k].stderr == pytest.approx(res.stderr[k], rel=0.1), k
+    rms = np.sqrt(np.mean(np.square(z), axis=0))
+    assert np.all(rms > 0.67) and np.all(rms < 1.24), dict(zip(names, rms.round(3), strict=True))
 
 
 def test_fit_recovers_a_reservoir_behind_an_orifice() -> None:

@@ -62,6 +62,40 @@ def test_covariance_matches_linear_regression_and_flags_singular_directions() ->
     assert not ident.flags["b"].identifiable and "unbounded" in ident.flags["b"].reason
 
 
+def test_covariance_with_one_variance_per_record() -> None:
+    """A line through the origin, y = a x, from two records of different noise and regressor
+    size: Var(a) = sum_g s_g^2 sum_(i in g) x_i^2 / (sum x^2)^2 with each record's own
+    variance (the least-squares estimate a = sum x y / sum x^2 is linear in y), which the
+    pooled s^2 / sum x^2 misses; equal record variances give the plain formula back; records
+    that do not cover the residuals are refused."""
+    rng = np.random.default_rng(5)
+    m1, m2 = 300, 700
+    m = m1 + m2
+    x = np.concatenate([rng.uniform(0.5, 1.0, m1), rng.uniform(5.0, 10.0, m2)])[:, None]
+    y = 2.0 * x[:, 0] + np.concatenate([rng.normal(0.0, 0.1, m1), rng.normal(0.0, 2.0, m2)])
+    a = float(x[:, 0] @ y / (x[:, 0] @ x[:, 0]))
+    r = a * x[:, 0] - y
+    recs = [slice(0, m1), slice(m1, m)]
+    sxx = float(x[:, 0] @ x[:, 0])
+    expect = sum(float(r[sg] @ r[sg]) / (sg.stop - sg.start) * m / (m - 1)
+                 * float(x[sg, 0] @ x[sg, 0]) for sg in recs) / sxx**2
+    assert covariance(x, r, records=recs)[0, 0] == pytest.approx(expect, rel=1e-12)
+    assert covariance(x, r, kappa=3.0, records=recs)[0, 0] == pytest.approx(3 * expect,
+                                                                           rel=1e-12)
+    pooled = float(r @ r) / (m - 1) / sxx
+    assert covariance(x, r)[0, 0] == pytest.approx(pooled, rel=1e-12)
+    assert covariance(x, r, records=recs)[0, 0] > 1.2 * pooled  # the noisy record weighs more
+    # equal variances: the sandwich is s^2 (X^T X)^-1 again (a regression, two records)
+    xr = np.column_stack([np.ones(m), rng.uniform(0.0, 1e3, m)])
+    rr = rng.normal(0.0, 0.1, m)
+    rr[m1:] *= np.sqrt(float(rr[:m1] @ rr[:m1]) / m1 / (float(rr[m1:] @ rr[m1:]) / m2))
+    rr -= xr @ np.linalg.lstsq(xr, rr, rcond=None)[0]  # residuals of a least-squares fit
+    np.testing.assert_allclose(covariance(xr, rr, records=recs), covariance(xr, rr),
+                               rtol=0.05)
+    with pytest.raises(ValueError, match="cover"):
+        covariance(x, r, records=[slice(0, m1)])
+
+
 def test_assess_limits_correlation_and_irrelevant_parameters() -> None:
     rng = np.random.default_rng(3)
     m = 400

@@ -13,10 +13,14 @@ diameter (``reservoir="orifice" | "pipe" | "orifice+pipe"``; the pipe length, th
 coefficient, the gas constants and the orifice transition are held at their given values). Any
 parameter can be held fixed instead (``fixed={"volume": 0.02}``). ``s_F`` and ``s_p`` are the
 noise levels of the channels: a first pass weights them by their spread, a second pass by the
-RMS of the first pass's residuals, so that the standard errors
-``sqrt(diag(s^2 (J^T J)^-1))`` (scipy ``least_squares``, trust-region reflective, finite
-difference Jacobian; positive parameters on log scales, the index bounded to [1, 1.4]) hold for
-independent noise of constant variance per channel.
+RMS of the first pass's residuals (scipy ``least_squares``, trust-region reflective, finite
+difference Jacobian; positive parameters on log scales, the index bounded to [1, 1.4]). The
+standard errors are the square roots of the diagonal of the sandwich
+``(J^T J)^-1 (sum_g s_g^2 J_g^T J_g) (J^T J)^-1`` with one residual variance ``s_g^2`` per
+record ``g`` (a test's force, or its pressure;
+:func:`~truckdyn.identify.identifiability.covariance`): they hold for independent noise whose
+level differs between the tests, as a bench's does when it is a fraction of each test's spread
+(with one variance for all, the volume's and the index's came out a third too small).
 
 What the data determine. With the pressure channel, ``A(x) = -F / p`` gives the area and its
 gradient directly and ``p(x)`` the gas law; the polytropic index and the volume are separated
@@ -69,9 +73,10 @@ from truckdyn.identify.identifiability import (
     assess,
     autocorrelation_factor,
     chi2_quantile,
+    covariance,
     limit_test,
 )
-from truckdyn.identify.result import FitResult, nrmse, stderr_from_jacobian
+from truckdyn.identify.result import FitResult, nrmse
 from truckdyn.rig.air_spring import (
     AirSpringTest,
     AirSpringTestData,
@@ -527,8 +532,10 @@ def _fit(tests: list[AirSpringTest], names: list[str], base: dict[str, float],
     # standard errors in the physical parameters: d r / d theta = d r / d u * d u / d theta
     dudth = np.where(logs, 1.0 / theta, 1.0 / scale)
     jac = res.jac * dudth[None, :]
-    with np.errstate(invalid="ignore"):  # (an unbounded direction: inf, reported as such)
-        se = stderr_from_jacobian(jac, res.fun, len(names))
+    # one residual variance per record (test and channel): the bench's noise is a fraction of
+    # each test's spread, and one variance for all (the plain s^2 (J^T J)^-1) made the
+    # volume's and the index's errors a third too small (BENCHMARKS.md)
+    se = np.sqrt(np.diag(covariance(jac, res.fun, records=prob.segments())))
     fit = _Fit(prob, names, base, theta, res, se, jac, total)
     fit.start = dict(zip(names, map(float, theta0), strict=True))  # type: ignore[attr-defined]
     fit.at_bound = [k for i, k in enumerate(names)  # type: ignore[attr-defined]
@@ -615,7 +622,8 @@ def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | 
                             "determined")
     at_bound = list(getattr(fit, "at_bound", []))
     ident = assess(fit.jac, res.fun, names, theta, limits=limits, at_bound=at_bound,
-                   fixed_at_limit=fixed_at_limit)
+                   fixed_at_limit=fixed_at_limit, segments=prob.segments(),
+                   record_variance=True)
     notes = []
     if limit == "none":
         notes.append(f"reservoir '{reservoir}' not needed: data consistent with {reason}; the "

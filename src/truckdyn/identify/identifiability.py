@@ -26,7 +26,10 @@ Priestley, *Spectral Analysis and Time Series*, Academic Press 1981, ch. 5; the 
 Sokal, "Monte Carlo methods in statistical mechanics: foundations and new algorithms", 1997, for
 the sum). This inflation is exact for regressors that vary slowly over the residuals'
 correlation time and conservative otherwise. The inverse is taken
-by an SVD of the column-scaled Jacobian (columns span many decades in SI).
+by an SVD of the column-scaled Jacobian (columns span many decades in SI). A fit whose records
+have noise levels of their own (the air spring's: bench noise a fraction of each test's spread)
+asks for one residual variance per record (``record_variance``; :func:`covariance` with
+``records``, White's sandwich).
 
 :func:`limit_test` is the likelihood-ratio check a fit uses before it falls back to a limit
 model: the fall-back is taken when the cost rises by less than the ``chi^2_1`` quantile
@@ -141,12 +144,21 @@ def autocorrelation_factor(residual: np.ndarray, segments: Sequence[slice] | Non
 
 
 def covariance(jac: np.ndarray, residual: np.ndarray, kappa: float = 1.0,
-               dof: int | None = None) -> np.ndarray:
-    """``s^2 kappa (J^T J)^+``; unbounded directions give ``inf`` on the diagonal they touch."""
+               dof: int | None = None, records: Sequence[slice] | None = None) -> np.ndarray:
+    """``s^2 kappa (J^T J)^+``; unbounded directions give ``inf`` on the diagonal they touch.
+
+    With ``records`` (slices of the residual vector that are separate records, together all of
+    it) each record keeps its own residual variance, ``s_g^2 = r_g^T r_g / (m_g (m - n) / m)``,
+    and the covariance is the sandwich ``kappa (J^T J)^+ (sum_g s_g^2 J_g^T J_g) (J^T J)^+``
+    (White's heteroscedasticity-consistent form with one variance per record; H. White,
+    "A heteroskedasticity-consistent covariance matrix estimator and a direct test for
+    heteroskedasticity", *Econometrica* 48, 1980, 817-838): the errors stay honest when the
+    noise differs between records (a bench whose noise is a fraction of each test's spread).
+    Equal variances give ``s^2 kappa (J^T J)^+`` again."""
     jac = np.asarray(jac, dtype=float)
+    r = np.asarray(residual, dtype=float)
     m, n = jac.shape
     dof = max(m - n, 1) if dof is None else max(int(dof), 1)
-    s2 = float(residual @ residual) / dof * kappa
     norms = np.linalg.norm(jac, axis=0)
     safe = np.where(norms > 0.0, norms, 1.0)
     js = jac / safe
@@ -154,7 +166,19 @@ def covariance(jac: np.ndarray, residual: np.ndarray, kappa: float = 1.0,
     tol = 1e-10 * (sv[0] if sv.size and sv[0] > 0 else 1.0)
     good = sv > tol
     inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    cov = (vt.T * inv) @ vt * s2
+    bread = (vt.T * inv) @ vt
+    if records is None:
+        cov = bread * (float(r @ r) / dof * kappa)
+    else:
+        segs = [sg for sg in records if r[sg].size]
+        if sum(r[sg].size for sg in segs) != m:
+            raise ValueError("covariance: the records must cover the residual vector")
+        meat = np.zeros((n, n))
+        for sg in segs:
+            rg, jg = r[sg], js[sg]
+            s2g = float(rg @ rg) / (rg.size * dof / m) * kappa
+            meat += s2g * (jg.T @ jg)
+        cov = bread @ meat @ bread
     # a singular direction: every parameter with a noticeable share in it is unbounded
     for i in np.flatnonzero(~good):
         touched = np.abs(vt[i]) > 1e-3
@@ -171,7 +195,7 @@ def assess(jac: np.ndarray, residual: np.ndarray, names: Sequence[str],
            limits: Mapping[str, Limit] | None = None,
            segments: Sequence[slice] | None = None, max_corr: float = 0.99, z: float = 2.0,
            at_bound: Sequence[str] = (), fixed_at_limit: Sequence[str] = (),
-           kappa: float | None = None) -> Identifiability:
+           kappa: float | None = None, record_variance: bool = False) -> Identifiability:
     """Flags for every parameter of a least-squares fit; see the module docstring.
 
     ``jac``: Jacobian of the (weighted) residuals with respect to the parameters ``names``
@@ -180,6 +204,8 @@ def assess(jac: np.ndarray, residual: np.ndarray, names: Sequence[str],
     vector that are separate records (for ``kappa``). ``at_bound``: parameters that ended on a
     search bound that is not a limit. ``fixed_at_limit``: parameters the fit has set to their
     limit (they are not in ``names``; they are reported as not identified, with the reason).
+    ``record_variance``: each of the ``segments`` has a residual variance of its own
+    (:func:`covariance` with ``records``).
     """
     names = list(names)
     vals = [float(values[k]) for k in names] if isinstance(values, Mapping) \
@@ -189,7 +215,8 @@ def assess(jac: np.ndarray, residual: np.ndarray, names: Sequence[str],
     k = autocorrelation_factor(r, segments) if kappa is None else float(kappa)
     n = len(names)
     if n:
-        cov = covariance(np.asarray(jac, dtype=float).reshape(r.size, n), r, k)
+        cov = covariance(np.asarray(jac, dtype=float).reshape(r.size, n), r, k,
+                         records=segments if record_variance and segments else None)
         se = np.sqrt(np.maximum(np.diag(cov), 0.0))
         with np.errstate(invalid="ignore", divide="ignore"):
             corr = cov / np.outer(se, se)
