@@ -13,6 +13,7 @@ from truckdyn.components import registry
 from truckdyn.components.air_spring import DEFAULT_AIR_SPRING, AirSpring
 from truckdyn.errors import InputError
 from truckdyn.identify.air_spring import fit_air_spring, free_parameters, write_fit_toml
+from truckdyn.identify.result import FitResult
 from truckdyn.rig.air_spring import (
     AirSpringTestData,
     air_spring_tests,
@@ -104,15 +105,22 @@ def test_csv_round_trip_and_errors(tmp_path) -> None:
     assert t.pressure[0] == pytest.approx(1e5 * data[0].pressure[0])
 
 
+def _closed_fit(sp: AirSpring, seed: int) -> FitResult:
+    """The closed-spring fit of sines at 0.5, 2 and 5 Hz of 10 and 30 mm and a 60 mm stroke,
+    1 % noise."""
+    data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
+                            noise=0.01, seed=seed)
+    res = fit_air_spring(data)
+    assert res.success, res.message
+    return res
+
+
 def test_fit_recovers_a_closed_spring_with_honest_errors() -> None:
     sp = DEFAULT_AIR_SPRING
     names = free_parameters("none")
     est = []
     for seed in range(6):
-        data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
-                                noise=0.01, seed=seed)
-        res = fit_air_spring(data)
-        assert res.success, res.message
+        res = _closed_fit(sp, seed)
         assert not res.warnings
         est.append([res.params[k] for k in names])
         for k in names:
@@ -143,10 +151,7 @@ def test_standard_errors_hold_when_the_noise_differs_between_tests() -> None:
     names = free_parameters("none")
     z = []
     for seed in range(60):
-        data = air_spring_tests(sp, (0.5, 2.0, 5.0), (0.01, 0.03), cycles=3, stroke=0.06,
-                                noise=0.01, seed=seed)
-        res = fit_air_spring(data)
-        assert res.success, res.message
+        res = _closed_fit(sp, seed)
         z.append([(res.params[k] - _true(sp, k)) / res.stderr[k] for k in names])
         flags = res.identifiability.flags
         for k in names:  # the flags' errors: the same per-record variances (white residuals)
