@@ -119,6 +119,7 @@ def test_fit_recovers_a_closed_spring_with_honest_errors() -> None:
     sp = DEFAULT_AIR_SPRING
     names = free_parameters("none")
     est = []
+    on_bound = []
     for seed in range(6):
         res = _closed_fit(sp, seed)
         assert not res.warnings
@@ -127,6 +128,9 @@ def test_fit_recovers_a_closed_spring_with_honest_errors() -> None:
             err = res.params[k] - _true(sp, k)
             assert abs(err) < 4.0 * res.stderr[k], (k, err, res.stderr[k])
         assert abs(res.params["polytropic_index"] - 1.4) < 0.02
+        on_bound.append(res.params["polytropic_index"] >= 1.4 - 1e-9)
+        assert on_bound[-1] == any("bound 1.4 (adiabatic)" in n
+                                   for n in res.identifiability.notes), seed
         assert res.params["volume"] == pytest.approx(sp.volume, rel=0.02)
         assert res.params["area"] == pytest.approx(sp.area, rel=1e-3)
     # the standard errors describe the scatter of repeated fits (6 seeds: within a factor 2.5).
@@ -134,6 +138,7 @@ def test_fit_recovers_a_closed_spring_with_honest_errors() -> None:
     # the scatter of the index and of the volume it is tied to is smaller than their errors
     # (those of an interior optimum; test_standard_errors_hold_when_the_noise_differs_between_
     # tests checks them at n = 1.3): for these two only that the errors are not too small
+    assert any(on_bound) and not all(on_bound)  # both cases, and the note says which
     scatter = np.std(np.array(est), axis=0, ddof=1)
     for k, s in zip(names, scatter, strict=True):
         low = 0.0 if k in ("volume", "polytropic_index") else 0.4

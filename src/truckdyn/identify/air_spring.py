@@ -20,7 +20,9 @@ standard errors are the square roots of the diagonal of the sandwich
 record ``g`` (a test's force, or its pressure;
 :func:`~truckdyn.identify.identifiability.covariance`): they hold for independent noise whose
 level differs between the tests, as a bench's does when it is a fraction of each test's spread
-(with one variance for all, the volume's and the index's came out a third too small).
+(with one variance for all, the volume's and the index's came out a third too small). An index
+that ends on a bound (:data:`INDEX_BOUNDS`) is named in the identifiability notes: its error and
+the volume's are then those of an interior optimum, larger than the scatter of repeated fits.
 
 What the data determine. With the pressure channel, ``A(x) = -F / p`` gives the area and its
 gradient directly and ``p(x)`` the gas law; the polytropic index and the volume are separated
@@ -90,6 +92,8 @@ RESERVOIRS = ("none", "orifice", "pipe", "orifice+pipe")
 BASE_PARAMS = ("area", "area_gradient", "volume", "pressure", "polytropic_index")
 #: parameters fitted on a log scale (positive)
 _LOG = {"area", "volume", "pressure", "reservoir_volume", "orifice_diameter", "pipe_diameter"}
+#: the polytropic index's search bounds: isothermal (1) to adiabatic (1.4, a diatomic gas)
+INDEX_BOUNDS = ((1.0, "isothermal"), (1.4, "adiabatic"))
 #: gauge pressure assumed as a start when neither the pressure channel nor a fixed pressure
 #: tells it (Pa)
 _START_PRESSURE = 5.0e5
@@ -499,7 +503,7 @@ def _fit(tests: list[AirSpringTest], names: list[str], base: dict[str, float],
     lo, hi = _connection_bounds(prob, names, theta0)
     if "polytropic_index" in names:
         i = names.index("polytropic_index")
-        lo[i], hi[i] = 1.0, 1.4
+        lo[i], hi[i] = INDEX_BOUNDS[0][0], INDEX_BOUNDS[1][0]
     if "reservoir_volume" in names:  # smaller reservoirs change no stiffness the tests can see
         v = th0.get("volume", base.get("volume", 0.02))
         lo[names.index("reservoir_volume")] = math.log(MIN_RESERVOIR * v)
@@ -624,6 +628,13 @@ def _result(fit: _Fit, tests: list[AirSpringTest], reservoir: str, limit: str | 
     ident = assess(fit.jac, res.fun, names, theta, limits=limits, at_bound=at_bound,
                    fixed_at_limit=fixed_at_limit, segments=prob.segments(),
                    record_variance=True)
+    if ok and "polytropic_index" in names:
+        for bound, law in INDEX_BOUNDS:
+            if abs(params["polytropic_index"] - bound) <= 1e-9:
+                ident.notes.append(
+                    f"polytropic_index ended on its bound {bound:g} ({law}): the data would put "
+                    "it beyond; its standard error, and the volume's, are those of an interior "
+                    "optimum, larger than the scatter of repeated fits")
     notes = []
     if limit == "none":
         notes.append(f"reservoir '{reservoir}' not needed: data consistent with {reason}; the "
