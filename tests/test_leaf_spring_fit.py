@@ -306,7 +306,8 @@ def test_coulomb_band_gives_beta_at_its_limit(tmp_path) -> None:
 @pytest.mark.parametrize("beta", [1e-7, 1e-6])
 def test_a_nearly_coulomb_band_is_fitted_not_mistaken_for_the_limit(beta: float) -> None:
     """A transition far shorter than a sample's travel (1e-7 m against steps of 1e-4 m), except
-    near the reversals, where the travel shrinks: the data tell it from the Coulomb band, and
+    near the reversals, where the travel shrinks (the stepwise test's first unloading step
+    moves 1.7e-7 m at beta = 1e-7 m): the data tell it from the Coulomb band, and
     the fit must find its minimum, not a nearby one with a wrong unloading envelope that then
     passes for the Coulomb limit."""
     spring = FancherLeafSpring(S.k_upper, S.f_upper, S.k_lower, S.f_lower, beta)

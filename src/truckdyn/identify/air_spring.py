@@ -538,8 +538,8 @@ def _fit(tests: list[AirSpringTest], names: list[str], base: dict[str, float],
     jac = res.jac * dudth[None, :]
     # one residual variance per record (test and channel): the bench's noise is a fraction of
     # each test's spread, and one variance for all (the plain s^2 (J^T J)^-1) made the
-    # volume's and the index's errors a third too small (BENCHMARKS.md)
-    se = np.sqrt(np.diag(covariance(jac, res.fun, records=prob.segments())))
+    # volume's and the index's errors a third too small (docs/theory/air-springs.md)
+    se = np.sqrt(np.maximum(np.diag(covariance(jac, res.fun, records=prob.segments())), 0.0))
     fit = _Fit(prob, names, base, theta, res, se, jac, total)
     fit.start = dict(zip(names, map(float, theta0), strict=True))  # type: ignore[attr-defined]
     fit.at_bound = [k for i, k in enumerate(names)  # type: ignore[attr-defined]

@@ -118,6 +118,9 @@ TestData = LeafSpringTest | str | os.PathLike[str]
 #: ends of the tested range, transition length
 FIT_PARAMS = ("k_mean", "f_mean", "band_low", "band_high", "beta")
 
+#: ``beta``'s starting scan: from this fraction of the deflection range to that one, this many
+#: points, logarithmic (about six a decade)
+BETA_SCAN = (1e-8, 0.5, 49)
 #: Limits of the fit parametrisation: finite points at which the Fancher model is simpler
 FANCHER_LIMITS = {
     "beta": Limit(0.0, "a Coulomb friction band (beta -> 0: the load switches between the "
@@ -126,9 +129,6 @@ FANCHER_LIMITS = {
     "band_high": Limit(0.0, "envelopes that meet at the high end of the tested range"),
 }
 #: The joint limit band_low = band_high = 0: one envelope, no loss
-#: ``beta``'s starting scan: from this fraction of the deflection range to that one, this many
-#: points, logarithmic (about six a decade)
-BETA_SCAN = (1e-8, 0.5, 49)
 FRICTIONLESS = Limit(0.0, "a frictionless spring (no hysteresis band)", implies=("beta",))
 #: f_mean = 0 at the frictionless limit: the linear spring P = k d
 NO_OFFSET = Limit(0.0, "a spring unloaded at its free position (no offset)")
